@@ -1,0 +1,37 @@
+//! `hsi`: the headless command line of hsi.
+
+mod plan;
+mod scene_cmd;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Virtual humans in 3D indoor scenes: scenes, bakes, evaluations, fitting and placement.
+#[derive(Debug, Parser)]
+#[command(name = "hsi", version, about, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Generate, inspect, export, check and draw scenes.
+    #[command(subcommand)]
+    Scene(scene_cmd::SceneCommand),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Scene(cmd) => scene_cmd::run(cmd),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            // One line: the error and its causes, the file first.
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
