@@ -1,27 +1,64 @@
-//! Top-down plan pictures: an orthographic height-buffer render coloured by category and
-//! shaded by surface normal, with anchors drawn on top. No GPU, no window.
+//! Scene pictures without a GPU: an orthographic z-buffer rasteriser, coloured by category and
+//! Lambert-shaded, with anchors drawn on top. `top` looks straight down; `iso` looks from 45
+//! degrees of yaw and 35 degrees of pitch with walls cut away at 0.3 m so the room stays
+//! visible. Used for the README pictures and for quick looks at generated rooms.
 
 use anyhow::{Result, bail};
-use hsi_core::glam::{Vec2, Vec3};
-use hsi_core::{Anchor, Scene};
+use hsi_core::glam::{Mat3, Vec2, Vec3};
+use hsi_core::{Anchor, Category, Scene};
 
-/// Renders `scene` seen from above to PNG bytes.
-pub fn draw_plan(scene: &Scene, pixels_per_m: f32) -> Result<Vec<u8>> {
+/// Which way the picture looks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum View {
+    Top,
+    Iso,
+}
+
+/// Wall height kept in the cut-away `iso` view.
+const WALL_CUT_M: f32 = 0.3;
+
+/// Renders `scene` to PNG bytes.
+pub fn draw(scene: &Scene, pixels_per_m: f32, view: View) -> Result<Vec<u8>> {
     let b = scene.world_aabb();
     if b.is_empty() {
         bail!("scene `{}` is empty: nothing to draw", scene.name);
     }
-    let margin = 0.2;
-    let w = (((b.size().x + 2.0 * margin) * pixels_per_m).ceil() as u32).max(1);
-    let h = (((b.size().z + 2.0 * margin) * pixels_per_m).ceil() as u32).max(1);
-    if u64::from(w) * u64::from(h) > 64_000_000 {
-        bail!("plan would be {w}x{h} pixels; lower --pixels-per-m");
+    // view_from_world: rows are the screen right, screen up and towards-the-viewer axes.
+    let view_from_world = match view {
+        View::Top => Mat3::from_cols(Vec3::X, Vec3::NEG_Z, Vec3::Y).transpose(),
+        View::Iso => {
+            let yaw = Mat3::from_rotation_y(45f32.to_radians());
+            let pitch = Mat3::from_rotation_x(-35f32.to_radians());
+            (yaw * pitch).transpose()
+        }
+    };
+    let cut = |c: Category| view == View::Iso && c == Category::Wall;
+    let project = |p: Vec3| view_from_world * p;
+    let mut lo = Vec2::splat(f32::INFINITY);
+    let mut hi = Vec2::splat(f32::NEG_INFINITY);
+    for c in b.corners() {
+        let q = project(Vec3::new(c.x, c.y.min(b.min.y + 2.0), c.z));
+        lo = lo.min(q.truncate());
+        hi = hi.max(q.truncate());
     }
-    let origin = Vec2::new(b.min.x - margin, b.min.z - margin);
-    let to_px = |p: Vec3| (Vec2::new(p.x, p.z) - origin) * pixels_per_m;
+    let margin = 0.2;
+    let w = (((hi.x - lo.x + 2.0 * margin) * pixels_per_m).ceil() as u32).max(1);
+    let h = (((hi.y - lo.y + 2.0 * margin) * pixels_per_m).ceil() as u32).max(1);
+    if u64::from(w) * u64::from(h) > 64_000_000 {
+        bail!("picture would be {w}x{h} pixels; lower --pixels-per-m");
+    }
+    // Screen: x to the right, y down.
+    let to_px = |p: Vec3| {
+        let q = project(p);
+        Vec3::new(
+            (q.x - lo.x + margin) * pixels_per_m,
+            (hi.y - q.y + margin) * pixels_per_m,
+            q.z,
+        )
+    };
     let mut depth = vec![f32::NEG_INFINITY; (w * h) as usize];
     let mut colour = vec![[245u8, 245, 245]; (w * h) as usize];
-    let light = Vec3::new(-0.4, 1.0, -0.3).normalize();
+    let light = Vec3::new(-0.4, 1.0, 0.3).normalize();
     for tri in scene.world_triangles() {
         let p = tri.positions;
         let n = (p[1] - p[0]).cross(p[2] - p[0]);
@@ -29,37 +66,40 @@ pub fn draw_plan(scene: &Scene, pixels_per_m: f32) -> Result<Vec<u8>> {
             continue;
         }
         let n = n.normalize();
-        // Lambert on the normal, brighter with height so stacked parts read apart.
         let height = (p[0].y + p[1].y + p[2].y) / 3.0 - b.min.y;
-        let shade = (0.45 + 0.35 * n.dot(light).abs()) * (0.75 + 0.25 * (height / 1.2).min(1.0));
+        let shade = (0.35 + 0.55 * n.dot(light).abs()) * (0.8 + 0.2 * (height / 1.2).min(1.0));
         let c = tri
             .category
             .colour()
             .map(|v| ((v * shade).clamp(0.0, 1.0) * 255.0) as u8);
         let q = p.map(to_px);
-        let lo = q[0].min(q[1]).min(q[2]).floor().max(Vec2::ZERO);
-        let hi = q[0]
-            .max(q[1])
-            .max(q[2])
+        let q2 = q.map(|v| v.truncate());
+        let lo_px = q2[0].min(q2[1]).min(q2[2]).floor().max(Vec2::ZERO);
+        let hi_px = q2[0]
+            .max(q2[1])
+            .max(q2[2])
             .ceil()
             .min(Vec2::new(w as f32, h as f32));
-        let area = (q[1] - q[0]).perp_dot(q[2] - q[0]);
+        let area = (q2[1] - q2[0]).perp_dot(q2[2] - q2[0]);
         if area.abs() < 1e-9 {
             continue;
         }
-        for y in lo.y as u32..hi.y as u32 {
-            for x in lo.x as u32..hi.x as u32 {
+        for y in lo_px.y as u32..hi_px.y as u32 {
+            for x in lo_px.x as u32..hi_px.x as u32 {
                 let s = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
-                let w0 = (q[2] - q[1]).perp_dot(s - q[1]) / area;
-                let w1 = (q[0] - q[2]).perp_dot(s - q[2]) / area;
+                let w0 = (q2[2] - q2[1]).perp_dot(s - q2[1]) / area;
+                let w1 = (q2[0] - q2[2]).perp_dot(s - q2[2]) / area;
                 let w2 = 1.0 - w0 - w1;
                 if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
                     continue;
                 }
-                let y_world = w0 * p[0].y + w1 * p[1].y + w2 * p[2].y;
+                if cut(tri.category) && w0 * p[0].y + w1 * p[1].y + w2 * p[2].y > WALL_CUT_M {
+                    continue;
+                }
+                let z = w0 * q[0].z + w1 * q[1].z + w2 * q[2].z;
                 let i = (y * w + x) as usize;
-                if y_world > depth[i] {
-                    depth[i] = y_world;
+                if z > depth[i] {
+                    depth[i] = z;
                     colour[i] = c;
                 }
             }
@@ -69,39 +109,53 @@ pub fn draw_plan(scene: &Scene, pixels_per_m: f32) -> Result<Vec<u8>> {
     for (i, px) in img.pixels_mut().enumerate() {
         *px = image::Rgb(colour[i]);
     }
-    let dot = |img: &mut image::RgbImage, c: Vec2, r: f32, rgb: [u8; 3]| {
+    let dot = |img: &mut image::RgbImage, p: Vec3, r: f32, rgb: [u8; 3]| {
+        let c = to_px(p).truncate();
         let (x0, y0) = (
             (c.x - r).floor().max(0.0) as u32,
             (c.y - r).floor().max(0.0) as u32,
         );
-        for y in y0..((c.y + r).ceil() as u32).min(h) {
-            for x in x0..((c.x + r).ceil() as u32).min(w) {
+        for y in y0..((c.y + r).ceil().max(0.0) as u32).min(h) {
+            for x in x0..((c.x + r).ceil().max(0.0) as u32).min(w) {
                 if Vec2::new(x as f32 + 0.5, y as f32 + 0.5).distance(c) <= r {
                     img.put_pixel(x, y, image::Rgb(rgb));
                 }
             }
         }
     };
-    let r = (0.06 * pixels_per_m).max(2.0);
+    let r = (0.05 * pixels_per_m).max(2.0);
     for o in scene.objects() {
         for a in o.world_anchors() {
             match a {
                 Anchor::Sit { pelvis, facing } => {
                     for k in 0..8 {
-                        let t = k as f32 / 8.0 * 0.3;
-                        dot(&mut img, to_px(pelvis + facing * t), r * 0.45, [20, 20, 20]);
+                        dot(
+                            &mut img,
+                            pelvis + facing * (k as f32 * 0.04),
+                            r * 0.45,
+                            [20, 20, 20],
+                        );
                     }
-                    dot(&mut img, to_px(pelvis), r, [230, 30, 30]);
+                    dot(&mut img, pelvis, r, [230, 30, 30]);
                 }
                 Anchor::Lie { pelvis, head } => {
                     for k in 0..=8 {
-                        let p = pelvis.lerp(head, k as f32 / 8.0);
-                        dot(&mut img, to_px(p), r * 0.45, [20, 20, 20]);
+                        dot(
+                            &mut img,
+                            pelvis.lerp(head, k as f32 / 8.0),
+                            r * 0.45,
+                            [20, 20, 20],
+                        );
                     }
-                    dot(&mut img, to_px(pelvis), r, [230, 30, 30]);
-                    dot(&mut img, to_px(head), r, [30, 30, 230]);
+                    dot(&mut img, pelvis, r, [230, 30, 30]);
+                    dot(&mut img, head, r, [30, 30, 230]);
                 }
-                Anchor::Grab { center, .. } => dot(&mut img, to_px(center), r, [250, 200, 20]),
+                Anchor::Grab { center, size_m, .. } => dot(
+                    &mut img,
+                    center + Vec3::Y * (size_m.y * 0.5),
+                    r,
+                    [250, 200, 20],
+                ),
             }
         }
     }

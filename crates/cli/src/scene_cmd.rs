@@ -64,7 +64,8 @@ pub enum SceneCommand {
         #[command(flatten)]
         import: ImportArgs,
     },
-    /// Draw a top-down plan of a scene (categories coloured, anchors marked) to a PNG.
+    /// Draw a picture of a scene (categories coloured; sit anchors red with a facing tick,
+    /// lie anchors red pelvis to blue head, boxes yellow) to a PNG, without a GPU.
     Plan {
         /// Scene; the default living room when omitted.
         scene: Option<PathBuf>,
@@ -73,6 +74,9 @@ pub enum SceneCommand {
         /// Pixels per metre.
         #[arg(long, default_value_t = 80.0)]
         pixels_per_m: f32,
+        /// `top` looks straight down; `iso` looks at 45 degrees with walls cut away.
+        #[arg(long, value_enum, default_value = "top")]
+        view: crate::plan::View,
         #[command(flatten)]
         import: ImportArgs,
     },
@@ -161,13 +165,14 @@ pub fn run(cmd: SceneCommand) -> Result<ExitCode> {
             scene,
             output,
             pixels_per_m,
+            view,
             import,
         } => {
             let s = load(scene.as_deref(), &import)?;
             if !(pixels_per_m.is_finite() && (1.0..=1000.0).contains(&pixels_per_m)) {
                 bail!("--pixels-per-m must be between 1 and 1000");
             }
-            let png = crate::plan::draw_plan(&s, pixels_per_m)?;
+            let png = crate::plan::draw(&s, pixels_per_m, view)?;
             io::write_atomic(&output, &png)?;
             eprintln!("wrote {}", output.display());
             Ok(ExitCode::SUCCESS)

@@ -438,7 +438,7 @@ mod tests {
     }
 
     #[test]
-    fn check_finds_overlap_floating_and_unsupported() {
+    fn check_finds_overlap_and_floating_pieces() {
         let mut s = room_with_divider(1.0);
         let bx = FurnitureSpec::Box(BoxParams {
             size_m: Vec3::new(0.5, 0.35, 0.3),
@@ -472,5 +472,33 @@ mod tests {
                 .iter()
                 .any(|p| matches!(p, Problem::NotOnFloor { object, .. } if object.0 == 5))
         );
+    }
+
+    #[test]
+    fn anchor_above_or_inside_its_seat_is_unsupported() {
+        let mut s = room_with_divider(1.0);
+        let stool = FurnitureSpec::LowStool(crate::procedural::furniture::StoolParams {
+            seat_height_m: 0.45,
+            top_size_m: 0.35,
+            leg_size_m: 0.035,
+        });
+        let at = Transform::from_translation_yaw(Vec3::new(-1.0, 0.0, 0.0), 0.0);
+        let id = s.add_procedural("stool", stool, at).unwrap();
+        assert!(check_scene(&s, &AgentSpec::default()).problems.is_empty());
+        for dy in [0.05, -0.01] {
+            let mut moved = s.clone();
+            let o = &mut moved.objects_mut()[id.0 as usize - 1];
+            if let Anchor::Sit { pelvis, .. } = &mut o.anchors[0] {
+                pelvis.y += dy;
+            }
+            let r = check_scene(&moved, &AgentSpec::default());
+            assert!(
+                r.problems
+                    .iter()
+                    .any(|p| matches!(p, Problem::UnsupportedAnchor { .. })),
+                "dy {dy}: {:?}",
+                r.problems
+            );
+        }
     }
 }

@@ -31,3 +31,8 @@ pub use geometry::{Aabb, OrientedBox, Transform};
 pub use glam;
 pub use mesh::TriMesh;
 pub use scene::{ObjectId, ObjectSource, Scene, SceneObject, WorldTriangle};
+
+/// The README's example, compiled and run as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

@@ -1,0 +1,220 @@
+//! End-to-end tests of the `hsi` binary: the scene round trip and the error contract (exit
+//! code 1, one line naming the file, never a panic).
+#![allow(clippy::unwrap_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn hsi(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hsi"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("hsi-cli-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn info_json(path: &Path) -> serde_json::Value {
+    let out = hsi(&["scene", "info", path.to_str().unwrap(), "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn objects(info: &serde_json::Value) -> Vec<(String, String)> {
+    info["objects"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|o| {
+            (
+                o["name"].as_str().unwrap().to_string(),
+                o["category"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn gen_export_info_roundtrip_keeps_objects_and_categories() {
+    let d = tmp("roundtrip");
+    let json = d.join("room.json");
+    let glb = d.join("room.glb");
+    for kind in ["living", "bedroom", "office", "cluttered"] {
+        let out = hsi(&[
+            "scene",
+            "gen",
+            "--kind",
+            kind,
+            "--seed",
+            "7",
+            "-o",
+            json.to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let out = hsi(&[
+            "scene",
+            "export",
+            json.to_str().unwrap(),
+            "-o",
+            glb.to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let a = info_json(&json);
+        let b = info_json(&glb);
+        assert_eq!(objects(&a), objects(&b), "{kind}");
+        assert_eq!(a["triangles"], b["triangles"]);
+        // The documented JSON shape.
+        for key in [
+            "name",
+            "category",
+            "triangles",
+            "aabb_min",
+            "aabb_max",
+            "anchors",
+        ] {
+            assert!(a["objects"][0].get(key).is_some(), "missing `{key}`");
+        }
+        let anchors: usize = a["objects"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|o| o["anchors"].as_array().unwrap().len())
+            .sum();
+        assert!(anchors > 0, "{kind}: no anchors");
+    }
+}
+
+#[test]
+fn info_without_a_scene_shows_the_default_room() {
+    let out = hsi(&["scene", "info", "--json"]);
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["name"], "default_living");
+    let cats: Vec<_> = objects(&v).into_iter().map(|(_, c)| c).collect();
+    for want in ["sofa", "chair", "table", "bed", "objects"] {
+        assert!(cats.iter().any(|c| c == want), "default room lacks {want}");
+    }
+}
+
+#[test]
+fn check_passes_on_generated_rooms() {
+    let out = hsi(&["scene", "check", "--generate", "20", "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["scenes"], 20);
+    assert_eq!(v["problems"], 0);
+}
+
+#[test]
+fn plan_writes_a_png() {
+    let d = tmp("plan");
+    let png = d.join("plan.png");
+    let out = hsi(&["scene", "plan", "-o", png.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[1..4], b"PNG");
+}
+
+#[test]
+fn bad_input_gets_one_line_naming_the_file() {
+    let d = tmp("bad");
+    let cases: &[(&str, &[u8], &str)] = &[
+        ("empty.obj", b"", "file is empty"),
+        (
+            "nan.obj",
+            b"o a\nv 0 0 nan\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+            "non-finite",
+        ),
+        (
+            "index.obj",
+            b"o a\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 40\n",
+            "out of bounds",
+        ),
+        (
+            "cut.glb",
+            b"glTF\x02\x00\x00\x00\xff\xff\x00\x00JSON",
+            "truncated",
+        ),
+        ("broken.json", b"{\"format\":", "invalid scene description"),
+    ];
+    for (name, bytes, needle) in cases {
+        let p = d.join(name);
+        std::fs::write(&p, bytes).unwrap();
+        let out = hsi(&["scene", "info", p.to_str().unwrap()]);
+        assert_eq!(out.status.code(), Some(1), "{name}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(err.trim_end().lines().count(), 1, "{name}: {err}");
+        assert!(
+            err.starts_with("error: ") && err.contains(name) && err.contains(needle),
+            "{name}: {err}"
+        );
+    }
+    let missing = d.join("nope.glb");
+    let out = hsi(&[
+        "scene",
+        "export",
+        missing.to_str().unwrap(),
+        "-o",
+        d.join("x.glb").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("nope.glb"));
+    assert!(
+        !d.join("x.glb").exists(),
+        "a failed export must not leave a file"
+    );
+    let out = hsi(&[
+        "scene",
+        "gen",
+        "--kind",
+        "garage",
+        "-o",
+        d.join("g.json").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("garage"));
+}
+
+#[test]
+fn every_command_has_help() {
+    for args in [
+        vec!["--help"],
+        vec!["scene", "--help"],
+        vec!["scene", "gen", "--help"],
+        vec!["scene", "export", "--help"],
+        vec!["scene", "info", "--help"],
+        vec!["scene", "check", "--help"],
+        vec!["scene", "plan", "--help"],
+    ] {
+        let out = hsi(&args);
+        assert!(out.status.success(), "{args:?}");
+        assert!(
+            String::from_utf8_lossy(&out.stdout).contains("Usage"),
+            "{args:?}"
+        );
+    }
+}
