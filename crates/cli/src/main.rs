@@ -2,6 +2,7 @@
 
 mod plan;
 mod scene_cmd;
+mod sdf_cmd;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -19,12 +20,16 @@ enum Command {
     /// Generate, inspect, export, check and draw scenes.
     #[command(subcommand)]
     Scene(scene_cmd::SceneCommand),
+    /// Bake, query and slice signed distance fields.
+    #[command(subcommand)]
+    Sdf(sdf_cmd::SdfCommand),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Scene(cmd) => scene_cmd::run(cmd),
+        Command::Sdf(cmd) => sdf_cmd::run(cmd),
     };
     match result {
         Ok(code) => code,

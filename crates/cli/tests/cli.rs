@@ -218,3 +218,189 @@ fn every_command_has_help() {
         );
     }
 }
+
+#[test]
+fn sdf_bake_query_slice_work_and_agree_with_exact() {
+    let d = tmp("sdf");
+    let scene = d.join("room.json");
+    let sdf = d.join("room.sdf");
+    let out = hsi(&[
+        "scene",
+        "gen",
+        "--kind",
+        "bedroom",
+        "--seed",
+        "2",
+        "-o",
+        scene.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    let out = hsi(&[
+        "sdf",
+        "bake",
+        scene.to_str().unwrap(),
+        "--dim",
+        "48",
+        "-o",
+        sdf.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("band"),
+        "timings line"
+    );
+    let pts = d.join("pts.csv");
+    std::fs::write(
+        &pts,
+        "0.1,0.5,0.2\n0.0,-0.01,0.0\n# comment\n1.0,1.2,-0.5\n",
+    )
+    .unwrap();
+    let grid = hsi(&[
+        "sdf",
+        "query",
+        sdf.to_str().unwrap(),
+        "--points",
+        pts.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(
+        grid.status.success(),
+        "{}",
+        String::from_utf8_lossy(&grid.stderr)
+    );
+    let exact = hsi(&[
+        "sdf",
+        "query",
+        sdf.to_str().unwrap(),
+        "--points",
+        pts.to_str().unwrap(),
+        "--exact",
+        scene.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(exact.status.success());
+    let g: serde_json::Value = serde_json::from_slice(&grid.stdout).unwrap();
+    let e: serde_json::Value = serde_json::from_slice(&exact.stdout).unwrap();
+    assert_eq!(g["distance"].as_array().unwrap().len(), 3);
+    assert_eq!(g["gradient"][0].as_array().unwrap().len(), 3);
+    for i in 0..3 {
+        let (a, b) = (
+            g["distance"][i].as_f64().unwrap(),
+            e["distance"][i].as_f64().unwrap(),
+        );
+        assert!((a - b).abs() < 0.1, "point {i}: grid {a} exact {b}");
+    }
+    // Inside the floor slab is negative.
+    assert!(e["distance"][1].as_f64().unwrap() < 0.0);
+    let png = d.join("slice.png");
+    let out = hsi(&[
+        "sdf",
+        "slice",
+        sdf.to_str().unwrap(),
+        "--axis",
+        "y",
+        "--at",
+        "0.5",
+        "-o",
+        png.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
+    // PROX's pair of files.
+    let prox = d.join("prox.json");
+    let out = hsi(&[
+        "sdf",
+        "bake",
+        scene.to_str().unwrap(),
+        "--dim",
+        "24",
+        "-o",
+        prox.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    assert!(d.join("prox_sdf.npy").exists());
+    let out = hsi(&[
+        "sdf",
+        "query",
+        prox.to_str().unwrap(),
+        "--points",
+        pts.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(out.status.success());
+}
+
+#[test]
+fn sdf_bad_input_gets_one_line_errors() {
+    let d = tmp("sdfbad");
+    let scene = d.join("room.json");
+    assert!(
+        hsi(&["scene", "gen", "--seed", "1", "-o", scene.to_str().unwrap()])
+            .status
+            .success()
+    );
+    let cases: Vec<Vec<String>> = vec![
+        vec![
+            "sdf".into(),
+            "bake".into(),
+            scene.display().to_string(),
+            "--dim".into(),
+            "0".into(),
+            "-o".into(),
+            d.join("a.sdf").display().to_string(),
+        ],
+        vec![
+            "sdf".into(),
+            "bake".into(),
+            scene.display().to_string(),
+            "--dim".into(),
+            "2048".into(),
+            "-o".into(),
+            d.join("a.sdf").display().to_string(),
+        ],
+        vec![
+            "sdf".into(),
+            "bake".into(),
+            scene.display().to_string(),
+            "--sign".into(),
+            "magic".into(),
+            "-o".into(),
+            d.join("a.sdf").display().to_string(),
+        ],
+        vec![
+            "sdf".into(),
+            "query".into(),
+            d.join("missing.sdf").display().to_string(),
+            "--points".into(),
+            scene.display().to_string(),
+        ],
+        vec![
+            "sdf".into(),
+            "slice".into(),
+            scene.display().to_string(),
+            "--at".into(),
+            "0.5".into(),
+            "-o".into(),
+            d.join("s.png").display().to_string(),
+        ],
+    ];
+    for args in cases {
+        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+        let out = hsi(&a);
+        assert_eq!(out.status.code(), Some(1), "{a:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.starts_with("error: ") && err.trim_end().lines().count() == 1,
+            "{a:?}: {err}"
+        );
+    }
+    assert!(!d.join("a.sdf").exists());
+}

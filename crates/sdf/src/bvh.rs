@@ -1,0 +1,425 @@
+//! A BVH over a scene's world triangles (built by obvhs' PLOC builder) with the queries obvhs
+//! does not have: exact closest point (nodes ordered by box distance, fixed-size stack), fast
+//! generalized winding numbers (Barill et al. 2018: a first-order dipole per node, exact
+//! solid angles near the query) and angle-weighted pseudo-normals (Baerentzen and Aanaes 2005).
+
+use crate::error::{Result, SdfError};
+use crate::triangle::{Feature, closest_point, winding_contribution};
+use glam::{Vec3, Vec3A};
+use hsi_core::{Category, ObjectId, Scene};
+use std::collections::HashMap;
+
+/// Depth limit of the traversal stack; PLOC trees over millions of triangles stay far below.
+const STACK: usize = 96;
+/// Barill's accuracy parameter: a node is far when the query is `BETA` node radii away.
+pub const WINDING_BETA: f32 = 2.0;
+
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    min: Vec3A,
+    max: Vec3A,
+    /// Leaf: first triangle (in BVH order); inner: first child node.
+    first: u32,
+    /// 0 for inner nodes.
+    count: u32,
+}
+
+impl Node {
+    #[inline]
+    fn distance_squared(&self, p: Vec3A) -> f32 {
+        let d = (self.min - p).max(p - self.max).max(Vec3A::ZERO);
+        d.length_squared()
+    }
+}
+
+/// The closest surface point to a query.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Closest {
+    pub distance_m: f32,
+    pub point: Vec3,
+    /// Index of the triangle in the order of [`Scene::world_triangles`].
+    pub triangle: u32,
+    pub object: ObjectId,
+    pub category: Category,
+    pub(crate) slot: u32,
+    pub(crate) feature: Feature,
+}
+
+/// Immutable acceleration structure over a scene; shared between threads.
+#[derive(Debug, Clone)]
+pub struct SceneBvh {
+    nodes: Vec<Node>,
+    tris: Vec<[Vec3A; 3]>,
+    original: Vec<u32>,
+    object: Vec<ObjectId>,
+    category: Vec<Category>,
+    /// Per node: area-weighted normal sum, area-weighted centroid, radius around it.
+    dipole: Vec<(Vec3A, Vec3A, f32)>,
+    /// Per triangle (BVH order): face, three vertex and three edge pseudo-normals.
+    pseudo: Vec<[Vec3A; 7]>,
+}
+
+impl SceneBvh {
+    /// Builds the BVH over all world triangles of `scene`.
+    pub fn build(scene: &Scene) -> Result<SceneBvh> {
+        let mut tris = Vec::with_capacity(scene.triangle_count());
+        let mut object = Vec::with_capacity(tris.capacity());
+        let mut category = Vec::with_capacity(tris.capacity());
+        for t in scene.world_triangles() {
+            if t.positions.iter().any(|p| !p.is_finite()) {
+                let name = scene
+                    .object(t.object)
+                    .map(|o| o.name.clone())
+                    .unwrap_or_default();
+                return Err(SdfError::NonFinite { object: name });
+            }
+            tris.push(t.positions);
+            object.push(t.object);
+            category.push(t.category);
+        }
+        Self::from_triangles(&tris, &object, &category)
+    }
+
+    /// Builds from raw triangles with their object ids and categories.
+    pub fn from_triangles(
+        tris: &[[Vec3; 3]],
+        object: &[ObjectId],
+        category: &[Category],
+    ) -> Result<SceneBvh> {
+        if tris.is_empty() {
+            return Err(SdfError::EmptyScene);
+        }
+        if tris.iter().flatten().any(|p| !p.is_finite()) {
+            return Err(SdfError::NonFinite {
+                object: "<triangles>".to_string(),
+            });
+        }
+        let obv: Vec<obvhs::triangle::Triangle> = tris
+            .iter()
+            .map(|t| obvhs::triangle::Triangle {
+                v0: t[0].into(),
+                v1: t[1].into(),
+                v2: t[2].into(),
+            })
+            .collect();
+        let mut build_time = std::time::Duration::ZERO;
+        let bvh = obvhs::bvh2::builder::build_bvh2_from_tris(
+            &obv,
+            obvhs::BvhBuildParams {
+                max_prims_per_leaf: 4,
+                ..obvhs::BvhBuildParams::medium_build()
+            },
+            &mut build_time,
+        );
+        let nodes: Vec<Node> = bvh
+            .nodes
+            .iter()
+            .map(|n| Node {
+                min: n.aabb.min,
+                max: n.aabb.max,
+                first: n.first_index,
+                count: n.prim_count,
+            })
+            .collect();
+        let original: Vec<u32> = bvh.primitive_indices.clone();
+        let ordered: Vec<[Vec3A; 3]> = original
+            .iter()
+            .map(|&i| tris[i as usize].map(Vec3A::from))
+            .collect();
+        let mut out = SceneBvh {
+            nodes,
+            original: original.clone(),
+            object: original.iter().map(|&i| object[i as usize]).collect(),
+            category: original.iter().map(|&i| category[i as usize]).collect(),
+            tris: ordered,
+            dipole: Vec::new(),
+            pseudo: Vec::new(),
+        };
+        out.dipole = out.compute_dipoles();
+        out.pseudo = out.compute_pseudo_normals();
+        Ok(out)
+    }
+
+    pub fn triangle_count(&self) -> usize {
+        self.tris.len()
+    }
+
+    /// Heap bytes held by the BVH and its per-triangle data.
+    pub fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
+        self.nodes.len() * (size_of::<Node>() + size_of::<(Vec3A, Vec3A, f32)>())
+            + self.tris.len()
+                * (size_of::<[Vec3A; 3]>()
+                    + size_of::<[Vec3A; 7]>()
+                    + size_of::<u32>()
+                    + size_of::<ObjectId>()
+                    + size_of::<Category>())
+    }
+
+    fn compute_dipoles(&self) -> Vec<(Vec3A, Vec3A, f32)> {
+        let mut out = vec![(Vec3A::ZERO, Vec3A::ZERO, 0.0); self.nodes.len()];
+        // Children come after parents in obvhs' layout? Not guaranteed: recurse explicitly.
+        fn visit(b: &SceneBvh, i: usize, out: &mut [(Vec3A, Vec3A, f32)]) -> (Vec3A, Vec3A, f32) {
+            let n = b.nodes[i];
+            let (normal, weighted, area) = if n.count > 0 {
+                let mut normal = Vec3A::ZERO;
+                let mut weighted = Vec3A::ZERO;
+                let mut area = 0.0;
+                for t in &b.tris[n.first as usize..(n.first + n.count) as usize] {
+                    let cross = (t[1] - t[0]).cross(t[2] - t[0]);
+                    let a = 0.5 * cross.length();
+                    normal += 0.5 * cross;
+                    weighted += (t[0] + t[1] + t[2]) / 3.0 * a;
+                    area += a;
+                }
+                (normal, weighted, area)
+            } else {
+                let l = visit(b, n.first as usize, out);
+                let r = visit(b, n.first as usize + 1, out);
+                (l.0 + r.0, l.1 + r.1, l.2 + r.2)
+            };
+            let centre = if area > 0.0 {
+                weighted / area
+            } else {
+                (n.min + n.max) * 0.5
+            };
+            // Radius: farthest box corner from the centre.
+            let radius = (centre - n.min).abs().max((n.max - centre).abs()).length();
+            out[i] = (normal, centre, radius);
+            (normal, weighted, area)
+        }
+        visit(self, 0, &mut out);
+        out
+    }
+
+    fn compute_pseudo_normals(&self) -> Vec<[Vec3A; 7]> {
+        // Weld corners by exact position, so separate objects and split vertices share.
+        let key = |p: Vec3A| (p.x.to_bits(), p.y.to_bits(), p.z.to_bits());
+        let mut ids: HashMap<(u32, u32, u32), u32> = HashMap::new();
+        let corner_ids: Vec<[u32; 3]> = self
+            .tris
+            .iter()
+            .map(|t| {
+                t.map(|p| {
+                    let next = ids.len() as u32;
+                    *ids.entry(key(p)).or_insert(next)
+                })
+            })
+            .collect();
+        let mut vertex_n = vec![Vec3A::ZERO; ids.len()];
+        let mut edge_n: HashMap<(u32, u32), Vec3A> = HashMap::new();
+        let face: Vec<Vec3A> = self
+            .tris
+            .iter()
+            .map(|t| (t[1] - t[0]).cross(t[2] - t[0]).normalize_or_zero())
+            .collect();
+        for (ti, t) in self.tris.iter().enumerate() {
+            let c = corner_ids[ti];
+            for k in 0..3 {
+                let (a, b, o) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
+                let angle = (b - a)
+                    .normalize_or_zero()
+                    .dot((o - a).normalize_or_zero())
+                    .clamp(-1.0, 1.0)
+                    .acos();
+                vertex_n[c[k] as usize] += face[ti] * angle;
+                let e = (c[k].min(c[(k + 1) % 3]), c[k].max(c[(k + 1) % 3]));
+                *edge_n.entry(e).or_insert(Vec3A::ZERO) += face[ti];
+            }
+        }
+        self.tris
+            .iter()
+            .enumerate()
+            .map(|(ti, _)| {
+                let c = corner_ids[ti];
+                let e = |k: usize| {
+                    let key = (c[k].min(c[(k + 1) % 3]), c[k].max(c[(k + 1) % 3]));
+                    edge_n.get(&key).copied().unwrap_or(face[ti])
+                };
+                [
+                    face[ti],
+                    vertex_n[c[0] as usize],
+                    vertex_n[c[1] as usize],
+                    vertex_n[c[2] as usize],
+                    e(0),
+                    e(1),
+                    e(2),
+                ]
+            })
+            .collect()
+    }
+
+    /// The exact closest surface point to `p`.
+    pub fn closest(&self, p: Vec3) -> Closest {
+        // A tree with at least one triangle always yields a hit.
+        self.closest_within(p, f32::INFINITY)
+            .unwrap_or_else(|| self.closest_brute_force(p))
+    }
+
+    /// The closest surface point within `max_distance_m`, if any.
+    pub fn closest_within(&self, p: Vec3, max_distance_m: f32) -> Option<Closest> {
+        let q = Vec3A::from(p);
+        let mut best_d2 = if max_distance_m.is_finite() {
+            max_distance_m * max_distance_m
+        } else {
+            f32::INFINITY
+        };
+        let mut best: Option<(u32, Vec3A, Feature)> = None;
+        // Entries carry their box distance so a popped node is pruned without recomputing it.
+        let mut stack = [(0u32, 0.0f32); STACK];
+        let mut top = 1usize;
+        while top > 0 {
+            top -= 1;
+            let (i, d2) = stack[top];
+            if d2 >= best_d2 {
+                continue;
+            }
+            let n = self.nodes[i as usize];
+            if n.count > 0 {
+                for slot in n.first..n.first + n.count {
+                    let t = &self.tris[slot as usize];
+                    let (c, f) = closest_point(q, t[0], t[1], t[2]);
+                    let d2 = (c - q).length_squared();
+                    if d2 < best_d2 {
+                        best_d2 = d2;
+                        best = Some((slot, c, f));
+                    }
+                }
+                continue;
+            }
+            let (l, r) = (n.first, n.first + 1);
+            let dl = self.nodes[l as usize].distance_squared(q);
+            let dr = self.nodes[r as usize].distance_squared(q);
+            let ((near, dn), (far, df)) = if dl <= dr {
+                ((l, dl), (r, dr))
+            } else {
+                ((r, dr), (l, dl))
+            };
+            if top + 2 > STACK {
+                // Pathologically deep tree: answer by brute force rather than overflow.
+                return Some(self.closest_brute_force(p)).filter(|c| {
+                    c.distance_m * c.distance_m <= best_d2.max(c.distance_m * c.distance_m)
+                });
+            }
+            if df < best_d2 {
+                stack[top] = (far, df);
+                top += 1;
+            }
+            if dn < best_d2 {
+                stack[top] = (near, dn);
+                top += 1;
+            }
+        }
+        best.map(|(slot, c, f)| self.make_closest(slot, c, f, best_d2.sqrt()))
+    }
+
+    fn make_closest(&self, slot: u32, c: Vec3A, feature: Feature, d: f32) -> Closest {
+        let s = slot as usize;
+        Closest {
+            distance_m: d,
+            point: c.into(),
+            triangle: self.original[s],
+            object: self.object[s],
+            category: self.category[s],
+            slot,
+            feature,
+        }
+    }
+
+    /// Reference answer: every triangle tested (for tests and baselines).
+    pub fn closest_brute_force(&self, p: Vec3) -> Closest {
+        let q = Vec3A::from(p);
+        let mut best = (f32::INFINITY, 0u32, q, Feature::Face);
+        for (slot, t) in self.tris.iter().enumerate() {
+            let (c, f) = closest_point(q, t[0], t[1], t[2]);
+            let d2 = (c - q).length_squared();
+            if d2 < best.0 {
+                best = (d2, slot as u32, c, f);
+            }
+        }
+        self.make_closest(best.1, best.2, best.3, best.0.sqrt())
+    }
+
+    /// Distance from `p` to the triangle in BVH slot `slot`.
+    pub(crate) fn distance_to_slot(&self, p: Vec3A, slot: u32) -> f32 {
+        let t = &self.tris[slot as usize];
+        (closest_point(p, t[0], t[1], t[2]).0 - p).length()
+    }
+
+    pub(crate) fn slot_category(&self, slot: u32) -> Category {
+        self.category[slot as usize]
+    }
+
+    pub(crate) fn slot_triangles(&self) -> &[[Vec3A; 3]] {
+        &self.tris
+    }
+
+    /// Generalized winding number at `p` (about 1 inside closed surfaces, 0 outside, and a
+    /// smooth value in between around holes), with Barill's far-field approximation.
+    pub fn winding_number(&self, p: Vec3) -> f32 {
+        let q = Vec3A::from(p);
+        let mut w = 0.0f32;
+        let mut stack = [0u32; STACK];
+        let mut top = 1usize;
+        while top > 0 {
+            top -= 1;
+            let i = stack[top] as usize;
+            let (normal, centre, radius) = self.dipole[i];
+            let d = centre - q;
+            let dist = d.length();
+            if dist > WINDING_BETA * radius {
+                w += normal.dot(d) / (4.0 * std::f32::consts::PI * dist * dist * dist);
+                continue;
+            }
+            let n = self.nodes[i];
+            if n.count > 0 || top + 2 > STACK {
+                w += self.exact_winding_of_node(i, q);
+                continue;
+            }
+            stack[top] = n.first;
+            stack[top + 1] = n.first + 1;
+            top += 2;
+        }
+        w
+    }
+
+    fn exact_winding_of_node(&self, i: usize, q: Vec3A) -> f32 {
+        let n = self.nodes[i];
+        if n.count > 0 {
+            return self.tris[n.first as usize..(n.first + n.count) as usize]
+                .iter()
+                .map(|t| winding_contribution(q, t[0], t[1], t[2]))
+                .sum();
+        }
+        self.exact_winding_of_node(n.first as usize, q)
+            + self.exact_winding_of_node(n.first as usize + 1, q)
+    }
+
+    /// Exact winding number summed over every triangle (reference for tests).
+    pub fn winding_number_exact(&self, p: Vec3) -> f32 {
+        let q = Vec3A::from(p);
+        self.tris
+            .iter()
+            .map(|t| winding_contribution(q, t[0], t[1], t[2]))
+            .sum()
+    }
+
+    /// Whether `p` is outside according to the pseudo-normal of the closest feature.
+    pub fn outside_by_pseudo_normal(&self, p: Vec3, closest: &Closest) -> bool {
+        let n = self.pseudo[closest.slot as usize];
+        let normal = match closest.feature {
+            Feature::Face => n[0],
+            Feature::Vertex(k) => n[1 + k as usize],
+            Feature::Edge(k) => n[4 + k as usize],
+        };
+        normal.dot(Vec3A::from(p) - Vec3A::from(closest.point)) >= 0.0
+    }
+
+    /// Pseudo-normal outside test against one triangle (by BVH slot).
+    pub(crate) fn outside_by_pseudo_normal_slot(&self, p: Vec3, slot: u32) -> bool {
+        let t = &self.tris[slot as usize];
+        let (c, feature) = closest_point(Vec3A::from(p), t[0], t[1], t[2]);
+        let closest = self.make_closest(slot, c, feature, 0.0);
+        self.outside_by_pseudo_normal(p, &closest)
+    }
+}
