@@ -18,16 +18,17 @@ impl Lcg {
     }
 }
 
+fn dungeon() -> Option<hsi_core::Scene> {
+    let data = hsi_integration_tests::shared_data()?;
+    let path = data.join("scenes/recast/dungeon.obj");
+    Some(load_scene(&path, &ImportOptions::default()).unwrap())
+}
+
 #[test]
 fn dungeon_exact_queries_equal_brute_force() {
-    let Some(data) = hsi_integration_tests::shared_data() else {
+    let Some(scene) = dungeon() else {
         return;
     };
-    let scene = load_scene(
-        &data.join("scenes/recast/dungeon.obj"),
-        &ImportOptions::default(),
-    )
-    .unwrap();
     let bvh = SceneBvh::build(&scene).unwrap();
     let b = scene.world_aabb();
     let mut rng = Lcg(42);
@@ -47,14 +48,9 @@ fn dungeon_exact_queries_equal_brute_force() {
 
 #[test]
 fn dungeon_grid_equals_exact_in_the_band() {
-    let Some(data) = hsi_integration_tests::shared_data() else {
+    let Some(scene) = dungeon() else {
         return;
     };
-    let scene = load_scene(
-        &data.join("scenes/recast/dungeon.obj"),
-        &ImportOptions::default(),
-    )
-    .unwrap();
     let config = BakeConfig {
         dims: [48; 3],
         ..Default::default()

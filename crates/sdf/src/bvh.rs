@@ -297,9 +297,8 @@ impl SceneBvh {
             };
             if top + 2 > STACK {
                 // Pathologically deep tree: answer by brute force rather than overflow.
-                return Some(self.closest_brute_force(p)).filter(|c| {
-                    c.distance_m * c.distance_m <= best_d2.max(c.distance_m * c.distance_m)
-                });
+                let c = self.closest_brute_force(p);
+                return (c.distance_m <= max_distance_m).then_some(c);
             }
             if df < best_d2 {
                 stack[top] = (far, df);
