@@ -4,8 +4,9 @@
 //! 2. `band`: every triangle scatters exact distances into the nodes within `band` of it
 //!    (parallel over x-slabs). A node closer than the band to the surface gets the exact
 //!    distance, because its closest triangle always reaches it.
-//! 3. `sign`: the sign of every band node, from the generalized winding number (default) or
-//!    the pseudo-normal of the closest feature.
+//! 3. `sign`: the sign of every band node, from the generalized winding number (default;
+//!    evaluated on samples of each connected same-side component of the band, and node by node
+//!    only where the samples disagree) or the pseudo-normal of the closest feature.
 //! 4. `propagate`: a separable exact Euclidean distance transform (Felzenszwalb and
 //!    Huttenlocher) carries the nearest band node to every other node; the node takes that
 //!    seed's triangle and sign, and then the best triangle among its six neighbours'. Far from
@@ -207,16 +208,16 @@ pub fn bake_with_bvh(
             reason: "no surface lies inside the grid",
         });
     }
-    let inside: Vec<bool> = band_nodes
-        .par_iter()
-        .map(|&i| {
-            let p = Vec3::from(pos(i as usize));
-            match config.sign {
-                SignMode::Winding => bvh.winding_number(p) >= 0.5,
-                SignMode::PseudoNormal => !bvh.outside_by_pseudo_normal_slot(p, slot[i as usize]),
-            }
-        })
-        .collect();
+    let inside: Vec<bool> = match config.sign {
+        SignMode::Winding => winding_signs(bvh, &band_nodes, &dist, dims, spacing, &pos),
+        SignMode::PseudoNormal => band_nodes
+            .par_iter()
+            .map(|&i| {
+                let p = Vec3::from(pos(i as usize));
+                !bvh.outside_by_pseudo_normal_slot(p, slot[i as usize])
+            })
+            .collect(),
+    };
     let mut negative = vec![false; n];
     for (&i, &inn) in band_nodes.iter().zip(&inside) {
         negative[i as usize] = inn;
@@ -324,6 +325,100 @@ pub fn bake_with_bvh(
     };
     Ok((grid, report))
 }
+
+/// Winding-number signs of the band nodes without evaluating every node.
+///
+/// Two neighbouring nodes whose unsigned distances add up to more than the distance between
+/// them (plus a small margin for rounding) cannot have the surface between them, so they share
+/// a sign. The band splits into
+/// connected components of such pairs; each component is sampled (up to [`SIGN_SAMPLES`]
+/// nodes spread over it) and, when the samples agree, takes their sign. A component whose
+/// samples disagree (it reaches around a hole or a boundary) is evaluated node by node.
+fn winding_signs(
+    bvh: &SceneBvh,
+    band_nodes: &[u32],
+    dist: &[f32],
+    [nx, ny, nz]: [usize; 3],
+    spacing: Vec3,
+    pos: &(dyn Fn(usize) -> Vec3A + Sync),
+) -> Vec<bool> {
+    let n = nx * ny * nz;
+    let mut band_index = vec![u32::MAX; n];
+    for (b, &i) in band_nodes.iter().enumerate() {
+        band_index[i as usize] = b as u32;
+    }
+    let mut parent: Vec<u32> = (0..band_nodes.len() as u32).collect();
+    fn find(parent: &mut [u32], mut x: u32) -> u32 {
+        while parent[x as usize] != x {
+            let up = parent[parent[x as usize] as usize];
+            parent[x as usize] = up;
+            x = up;
+        }
+        x
+    }
+    let plane = ny * nz;
+    let steps = [
+        (plane, spacing.x, nx),
+        (nz, spacing.y, ny),
+        (1, spacing.z, nz),
+    ];
+    for (b, &i) in band_nodes.iter().enumerate() {
+        let i = i as usize;
+        let coord = [i / plane, (i / nz) % ny, i % nz];
+        for (axis, &(stride, step, len)) in steps.iter().enumerate() {
+            if coord[axis] + 1 >= len {
+                continue;
+            }
+            let j = i + stride;
+            let nb = band_index[j];
+            if nb != u32::MAX && dist[i] + dist[j] > step + (1e-3 * step).max(SAME_SIDE_MARGIN_M) {
+                let (ra, rb) = (find(&mut parent, b as u32), find(&mut parent, nb));
+                if ra != rb {
+                    parent[ra as usize] = rb;
+                }
+            }
+        }
+    }
+    // Members of each component, in band order.
+    let roots: Vec<u32> = (0..band_nodes.len() as u32)
+        .map(|b| find(&mut parent, b))
+        .collect();
+    let mut members: std::collections::HashMap<u32, Vec<u32>> = std::collections::HashMap::new();
+    for (b, &r) in roots.iter().enumerate() {
+        members.entry(r).or_default().push(b as u32);
+    }
+    let inside_at =
+        |b: u32| bvh.winding_number(Vec3::from(pos(band_nodes[b as usize] as usize))) >= 0.5;
+    let decided: Vec<(Vec<u32>, Vec<bool>)> = members
+        .into_par_iter()
+        .map(|(_, list)| {
+            let stride = list.len().div_ceil(SIGN_SAMPLES).max(1);
+            let samples: Vec<bool> = list.iter().step_by(stride).map(|&b| inside_at(b)).collect();
+            let all_in = samples.iter().all(|&s| s);
+            let all_out = samples.iter().all(|&s| !s);
+            let signs = if all_in || all_out {
+                vec![all_in; list.len()]
+            } else {
+                list.iter().map(|&b| inside_at(b)).collect()
+            };
+            (list, signs)
+        })
+        .collect();
+    let mut inside = vec![false; band_nodes.len()];
+    for (list, signs) in decided {
+        for (b, s) in list.into_iter().zip(signs) {
+            inside[b as usize] = s;
+        }
+    }
+    inside
+}
+
+/// Absolute slack in the same-side test: f32 point-triangle distances carry errors of a few
+/// micrometres at room-sized coordinates, and a pair exactly straddling a face must not join.
+const SAME_SIDE_MARGIN_M: f32 = 1e-4;
+
+/// Winding-number samples per band component in [`winding_signs`].
+pub const SIGN_SAMPLES: usize = 64;
 
 /// Reference bake: an exact BVH query and sign at every node (tests and baselines).
 pub fn bake_exact(

@@ -278,6 +278,11 @@ impl SceneBvh {
             if n.count > 0 {
                 for slot in n.first..n.first + n.count {
                     let t = &self.tris[slot as usize];
+                    // The plane is never farther than the triangle: a cheap reject.
+                    let plane = self.pseudo[slot as usize][0].dot(q - t[0]);
+                    if plane * plane >= best_d2 {
+                        continue;
+                    }
                     let (c, f) = closest_point(q, t[0], t[1], t[2]);
                     let d2 = (c - q).length_squared();
                     if d2 < best_d2 {

@@ -174,3 +174,56 @@ fn bad_input_gets_typed_errors() {
     .unwrap_err();
     assert!(matches!(e, SdfError::NonFinite { .. }), "{e}");
 }
+
+/// The baked grid keeps the right sign more than two voxels from holes (5 % of a closed
+/// mesh's triangles deleted), and everywhere on the closed mesh.
+#[test]
+fn grid_signs_survive_holes() {
+    let sphere = icosphere(4);
+    let mut rng = Rng(21);
+    let (mut kept, mut holes) = (Vec::new(), Vec::new());
+    for t in &sphere {
+        if rng.next_f32() < 0.05 {
+            holes.push(*t)
+        } else {
+            kept.push(*t)
+        }
+    }
+    let hole_bvh = bvh_of(&holes);
+    let config = BakeConfig {
+        dims: [64; 3],
+        ..Default::default()
+    };
+    for (name, tris, check_holes) in [("closed", &sphere, false), ("holey", &kept, true)] {
+        let bvh = bvh_of(tris);
+        let (grid, _) =
+            hsi_sdf::bake_with_bvh(&bvh, Vec3::splat(-1.5), Vec3::splat(1.5), &config, &|_| {})
+                .unwrap();
+        let voxel = grid.spacing().max_element();
+        let (mut tested, mut right) = (0usize, 0usize);
+        for i in 0..64 {
+            for j in 0..64 {
+                for k in 0..64 {
+                    let p = grid.node_position(i, j, k);
+                    if check_holes && hole_bvh.closest(p).distance_m <= 2.0 * voxel {
+                        continue;
+                    }
+                    tested += 1;
+                    right += usize::from(
+                        (grid.distances()[grid.index(i, j, k)] < 0.0) == inside_convex(&sphere, p),
+                    );
+                }
+            }
+        }
+        let rate = right as f64 / tested as f64;
+        eprintln!(
+            "{name} icosphere 64^3: {tested} nodes, {:.3} % signs correct",
+            100.0 * rate
+        );
+        if check_holes {
+            assert!(rate >= 0.99, "{rate}");
+        } else {
+            assert_eq!(right, tested);
+        }
+    }
+}
