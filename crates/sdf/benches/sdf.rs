@@ -163,11 +163,17 @@ fn main() {
             })
             .collect();
         let mut acc = 0.0f32;
-        let q_s = secs(|| {
-            for p in &near {
-                acc += bvh.closest(*p).distance_m;
-            }
-        });
+        let q_s = median(
+            (0..5)
+                .map(|_| {
+                    secs(|| {
+                        for p in &near {
+                            acc += bvh.closest(*p).distance_m;
+                        }
+                    })
+                })
+                .collect(),
+        );
         let closest_per_s = near.len() as f64 / q_s;
         let lookups: Vec<Vec3> = (0..2_000_000)
             .map(|_| c.min + (c.max - c.min) * Vec3::new(rnd(), rnd(), rnd()))

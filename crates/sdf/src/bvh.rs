@@ -5,12 +5,12 @@
 
 use crate::error::{Result, SdfError};
 use crate::triangle::{Feature, closest_point, winding_contribution};
-use glam::{Vec3, Vec3A};
+use glam::{Vec3, Vec3A, Vec4};
 use hsi_core::{Category, ObjectId, Scene};
 use std::collections::HashMap;
 
 /// Depth limit of the traversal stack; PLOC trees over millions of triangles stay far below.
-const STACK: usize = 96;
+const STACK: usize = 64;
 /// Barill's accuracy parameter: a node is far when the query is `BETA` node radii away.
 pub const WINDING_BETA: f32 = 2.0;
 
@@ -24,13 +24,20 @@ struct Node {
     count: u32,
 }
 
-impl Node {
-    #[inline]
-    fn distance_squared(&self, p: Vec3A) -> f32 {
-        let d = (self.min - p).max(p - self.max).max(Vec3A::ZERO);
-        d.length_squared()
-    }
+/// A 4-wide node for closest-point queries: the binary tree collapsed two levels at a time,
+/// child boxes stored per axis so one query tests four boxes with a few vector operations.
+/// Empty lanes have an inverted box, whose distance is infinite.
+#[derive(Debug, Clone, Copy)]
+struct Node4 {
+    min: [Vec4; 3],
+    max: [Vec4; 3],
+    /// Leaf lane: first triangle slot; inner lane: index of the child `Node4`.
+    child: [u32; 4],
+    /// Triangles in a leaf lane; 0 for inner and empty lanes.
+    count: [u32; 4],
 }
+
+const EMPTY_LANE: u32 = u32::MAX;
 
 /// The closest surface point to a query.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -49,7 +56,9 @@ pub struct Closest {
 #[derive(Debug, Clone)]
 pub struct SceneBvh {
     nodes: Vec<Node>,
-    tris: Vec<[Vec3A; 3]>,
+    wide: Vec<Node4>,
+    /// Corners and unit face normal (one cache line per triangle).
+    tris: Vec<[Vec3A; 4]>,
     original: Vec<u32>,
     object: Vec<ObjectId>,
     category: Vec<Category>,
@@ -107,7 +116,7 @@ impl SceneBvh {
             &obv,
             obvhs::BvhBuildParams {
                 max_prims_per_leaf: 4,
-                ..obvhs::BvhBuildParams::medium_build()
+                ..obvhs::BvhBuildParams::slow_build()
             },
             &mut build_time,
         );
@@ -122,11 +131,15 @@ impl SceneBvh {
             })
             .collect();
         let original: Vec<u32> = bvh.primitive_indices.clone();
-        let ordered: Vec<[Vec3A; 3]> = original
+        let ordered: Vec<[Vec3A; 4]> = original
             .iter()
-            .map(|&i| tris[i as usize].map(Vec3A::from))
+            .map(|&i| {
+                let [a, b, c] = tris[i as usize].map(Vec3A::from);
+                [a, b, c, (b - a).cross(c - a).normalize_or_zero()]
+            })
             .collect();
         let mut out = SceneBvh {
+            wide: Vec::new(),
             nodes,
             original: original.clone(),
             object: original.iter().map(|&i| object[i as usize]).collect(),
@@ -135,6 +148,7 @@ impl SceneBvh {
             dipole: Vec::new(),
             pseudo: Vec::new(),
         };
+        out.wide = out.collapse_to_wide();
         out.dipole = out.compute_dipoles();
         out.pseudo = out.compute_pseudo_normals();
         Ok(out)
@@ -148,12 +162,70 @@ impl SceneBvh {
     pub fn memory_bytes(&self) -> usize {
         use std::mem::size_of;
         self.nodes.len() * (size_of::<Node>() + size_of::<(Vec3A, Vec3A, f32)>())
+            + self.wide.len() * size_of::<Node4>()
             + self.tris.len()
                 * (size_of::<[Vec3A; 3]>()
                     + size_of::<[Vec3A; 7]>()
                     + size_of::<u32>()
                     + size_of::<ObjectId>()
                     + size_of::<Category>())
+    }
+
+    /// Collapses the binary tree into 4-wide nodes (root first).
+    fn collapse_to_wide(&self) -> Vec<Node4> {
+        let mut wide = Vec::with_capacity(self.nodes.len() / 2 + 1);
+        // A single-leaf tree still gets one wide node holding that leaf.
+        self.collapse_node(0, &mut wide);
+        wide
+    }
+
+    fn collapse_node(&self, root: usize, wide: &mut Vec<Node4>) -> u32 {
+        let area = |n: &Node| {
+            let d = n.max - n.min;
+            d.x * d.y + d.y * d.z + d.z * d.x
+        };
+        let mut lanes: Vec<usize> = if self.nodes[root].count > 0 {
+            vec![root]
+        } else {
+            let f = self.nodes[root].first as usize;
+            vec![f, f + 1]
+        };
+        while lanes.len() < 4 {
+            let Some((pos, _)) = lanes
+                .iter()
+                .enumerate()
+                .filter(|(_, i)| self.nodes[**i].count == 0)
+                .max_by(|a, b| area(&self.nodes[*a.1]).total_cmp(&area(&self.nodes[*b.1])))
+            else {
+                break;
+            };
+            let f = self.nodes[lanes[pos]].first as usize;
+            lanes[pos] = f;
+            lanes.push(f + 1);
+        }
+        let me = wide.len();
+        wide.push(Node4 {
+            min: [Vec4::splat(f32::INFINITY); 3],
+            max: [Vec4::splat(f32::NEG_INFINITY); 3],
+            child: [EMPTY_LANE; 4],
+            count: [0; 4],
+        });
+        for (lane, &i) in lanes.iter().enumerate() {
+            let n = self.nodes[i];
+            let (child, count) = if n.count > 0 {
+                (n.first, n.count)
+            } else {
+                (self.collapse_node(i, wide), 0)
+            };
+            let w = &mut wide[me];
+            for a in 0..3 {
+                w.min[a][lane] = n.min[a];
+                w.max[a][lane] = n.max[a];
+            }
+            w.child[lane] = child;
+            w.count[lane] = count;
+        }
+        me as u32
     }
 
     fn compute_dipoles(&self) -> Vec<(Vec3A, Vec3A, f32)> {
@@ -200,7 +272,7 @@ impl SceneBvh {
             .tris
             .iter()
             .map(|t| {
-                t.map(|p| {
+                [t[0], t[1], t[2]].map(|p| {
                     let next = ids.len() as u32;
                     *ids.entry(key(p)).or_insert(next)
                 })
@@ -259,6 +331,7 @@ impl SceneBvh {
     /// The closest surface point within `max_distance_m`, if any.
     pub fn closest_within(&self, p: Vec3, max_distance_m: f32) -> Option<Closest> {
         let q = Vec3A::from(p);
+        let (qx, qy, qz) = (Vec4::splat(q.x), Vec4::splat(q.y), Vec4::splat(q.z));
         let mut best_d2 = if max_distance_m.is_finite() {
             max_distance_m * max_distance_m
         } else {
@@ -274,12 +347,37 @@ impl SceneBvh {
             if d2 >= best_d2 {
                 continue;
             }
-            let n = self.nodes[i as usize];
-            if n.count > 0 {
-                for slot in n.first..n.first + n.count {
+            let w = &self.wide[i as usize];
+            let dx = (w.min[0] - qx).max(qx - w.max[0]).max(Vec4::ZERO);
+            let dy = (w.min[1] - qy).max(qy - w.max[1]).max(Vec4::ZERO);
+            let dz = (w.min[2] - qz).max(qz - w.max[2]).max(Vec4::ZERO);
+            let lane_d2 = (dx * dx + dy * dy + dz * dz).to_array();
+            // Lanes nearest first.
+            let mut order = [0usize, 1, 2, 3];
+            // A five-comparator sorting network for four lanes.
+            for (a, b) in [(0, 1), (2, 3), (0, 2), (1, 3), (1, 2)] {
+                if lane_d2[order[b]] < lane_d2[order[a]] {
+                    order.swap(a, b);
+                }
+            }
+            let mut inner = [(0u32, 0.0f32); 4];
+            let mut n_inner = 0;
+            for &lane in &order {
+                let d = lane_d2[lane];
+                if d >= best_d2 || w.child[lane] == EMPTY_LANE {
+                    continue;
+                }
+                let count = w.count[lane];
+                if count == 0 {
+                    inner[n_inner] = (w.child[lane], d);
+                    n_inner += 1;
+                    continue;
+                }
+                let first = w.child[lane];
+                for slot in first..first + count {
                     let t = &self.tris[slot as usize];
                     // The plane is never farther than the triangle: a cheap reject.
-                    let plane = self.pseudo[slot as usize][0].dot(q - t[0]);
+                    let plane = t[3].dot(q - t[0]);
                     if plane * plane >= best_d2 {
                         continue;
                     }
@@ -290,28 +388,18 @@ impl SceneBvh {
                         best = Some((slot, c, f));
                     }
                 }
-                continue;
             }
-            let (l, r) = (n.first, n.first + 1);
-            let dl = self.nodes[l as usize].distance_squared(q);
-            let dr = self.nodes[r as usize].distance_squared(q);
-            let ((near, dn), (far, df)) = if dl <= dr {
-                ((l, dl), (r, dr))
-            } else {
-                ((r, dr), (l, dl))
-            };
-            if top + 2 > STACK {
+            if top + n_inner > STACK {
                 // Pathologically deep tree: answer by brute force rather than overflow.
                 let c = self.closest_brute_force(p);
                 return (c.distance_m <= max_distance_m).then_some(c);
             }
-            if df < best_d2 {
-                stack[top] = (far, df);
-                top += 1;
-            }
-            if dn < best_d2 {
-                stack[top] = (near, dn);
-                top += 1;
+            // Push far to near so the nearest is popped next.
+            for &(child, d) in inner[..n_inner].iter().rev() {
+                if d < best_d2 {
+                    stack[top] = (child, d);
+                    top += 1;
+                }
             }
         }
         best.map(|(slot, c, f)| self.make_closest(slot, c, f, best_d2.sqrt()))
@@ -354,7 +442,7 @@ impl SceneBvh {
         self.category[slot as usize]
     }
 
-    pub(crate) fn slot_triangles(&self) -> &[[Vec3A; 3]] {
+    pub(crate) fn slot_triangles(&self) -> &[[Vec3A; 4]] {
         &self.tris
     }
 
