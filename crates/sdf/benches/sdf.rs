@@ -108,6 +108,7 @@ fn main() {
             dims: [64; 3],
             ..Default::default()
         };
+        println!("{}: {} triangles, {threads} threads", c.name, c.tris.len());
         let pn = BakeConfig {
             sign: SignMode::PseudoNormal,
             ..config
@@ -136,7 +137,6 @@ fn main() {
                 })
                 .collect(),
         );
-        println!("{}: {} triangles, {threads} threads", c.name, c.tris.len());
         println!("  hsi bake 256^3             {ours_256:8.2} s");
         println!("  hsi bake 64^3              {ours_64:8.3} s");
 
