@@ -35,19 +35,24 @@ struct Case {
     max: Vec3,
 }
 
+/// The scene's triangles, with whole objects subdivided (4-way, in order, repeatedly) until
+/// there are at least `min_tris`; subdividing whole closed objects keeps them watertight.
 fn case(name: &str, scene: &Scene, min_tris: usize) -> Case {
-    let mut tris: Vec<[Vec3; 3]> = scene.world_triangles().map(|t| t.positions).collect();
-    // Subdivide a prefix of the triangles (4-way) until there are at least `min_tris`.
-    while tris.len() < min_tris {
-        let need = (min_tris - tris.len()).div_ceil(3);
-        if need >= tris.len() {
-            tris = subdivide(&tris);
-        } else {
-            let mut head = subdivide(&tris[..need]);
-            head.extend_from_slice(&tris[need..]);
-            tris = head;
+    let mut objects: Vec<Vec<[Vec3; 3]>> = scene
+        .objects()
+        .iter()
+        .map(|o| o.world_triangles().collect())
+        .collect();
+    let total = |o: &Vec<Vec<[Vec3; 3]>>| o.iter().map(Vec::len).sum::<usize>();
+    'outer: while total(&objects) < min_tris {
+        for i in 0..objects.len() {
+            if total(&objects) >= min_tris {
+                break 'outer;
+            }
+            objects[i] = subdivide(&objects[i]);
         }
     }
+    let tris = objects.concat();
     let b = scene.world_aabb();
     Case {
         name: name.into(),
@@ -80,6 +85,7 @@ fn main() {
     }
     let room = generate_room(RoomKind::Living, 7).unwrap();
     cases.push(case("living_7 subdivided", &room, 100_000));
+    // (whole objects subdivided until at least 100k triangles)
     let mut report = Vec::new();
     for c in &cases {
         let ids = vec![ObjectId(1); c.tris.len()];
@@ -108,7 +114,12 @@ fn main() {
             dims: [64; 3],
             ..Default::default()
         };
-        println!("{}: {} triangles, {threads} threads", c.name, c.tris.len());
+        println!(
+            "{}: {} triangles, {threads} threads, closed: {}",
+            c.name,
+            c.tris.len(),
+            bvh.is_closed()
+        );
         let pn = BakeConfig {
             sign: SignMode::PseudoNormal,
             ..config

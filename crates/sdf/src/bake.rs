@@ -209,7 +209,7 @@ pub fn bake_with_bvh(
         });
     }
     let inside: Vec<bool> = match config.sign {
-        SignMode::Winding => winding_signs(bvh, &band_nodes, &dist, dims, spacing, &pos),
+        SignMode::Winding => winding_signs(bvh, &band_nodes, &dist, &slot, dims, spacing, &pos),
         SignMode::PseudoNormal => band_nodes
             .par_iter()
             .map(|&i| {
@@ -331,13 +331,16 @@ pub fn bake_with_bvh(
 /// Two neighbouring nodes whose unsigned distances add up to more than the distance between
 /// them (plus a small margin for rounding) cannot have the surface between them, so they share
 /// a sign. The band splits into
-/// connected components of such pairs; each component is sampled (up to [`SIGN_SAMPLES`]
-/// nodes spread over it) and, when the samples agree, takes their sign. A component whose
-/// samples disagree (it reaches around a hole or a boundary) is evaluated node by node.
+/// connected components of such pairs. A component that touches a triangle with an open edge
+/// (a hole or the border of an open mesh) is evaluated node by node, because the winding
+/// number can cross 0.5 across the hole without any surface in between. Any other component
+/// is sampled (up to [`SIGN_SAMPLES`] nodes spread over it) and takes the samples' sign when
+/// they agree, or is evaluated node by node when they do not.
 fn winding_signs(
     bvh: &SceneBvh,
     band_nodes: &[u32],
     dist: &[f32],
+    slot: &[u32],
     [nx, ny, nz]: [usize; 3],
     spacing: Vec3,
     pos: &(dyn Fn(usize) -> Vec3A + Sync),
@@ -392,6 +395,15 @@ fn winding_signs(
     let decided: Vec<(Vec<u32>, Vec<bool>)> = members
         .into_par_iter()
         .map(|(_, list)| {
+            // A component next to a hole can hold both signs without any surface between
+            // them (the winding number passes 0.5 across the hole): evaluate it fully.
+            let near_hole = list
+                .iter()
+                .any(|&b| bvh.slot_is_open(slot[band_nodes[b as usize] as usize]));
+            if near_hole {
+                let signs = list.iter().map(|&b| inside_at(b)).collect();
+                return (list, signs);
+            }
             let stride = list.len().div_ceil(SIGN_SAMPLES).max(1);
             let samples: Vec<bool> = list.iter().step_by(stride).map(|&b| inside_at(b)).collect();
             let all_in = samples.iter().all(|&s| s);

@@ -66,6 +66,8 @@ pub struct SceneBvh {
     dipole: Vec<(Vec3A, Vec3A, f32)>,
     /// Per triangle (BVH order): face, three vertex and three edge pseudo-normals.
     pseudo: Vec<[Vec3A; 7]>,
+    /// Per triangle (BVH order): borders a hole.
+    open: Vec<bool>,
 }
 
 impl SceneBvh {
@@ -147,10 +149,11 @@ impl SceneBvh {
             tris: ordered,
             dipole: Vec::new(),
             pseudo: Vec::new(),
+            open: Vec::new(),
         };
         out.wide = out.collapse_to_wide();
         out.dipole = out.compute_dipoles();
-        out.pseudo = out.compute_pseudo_normals();
+        (out.pseudo, out.open) = out.compute_pseudo_normals();
         Ok(out)
     }
 
@@ -166,6 +169,7 @@ impl SceneBvh {
             + self.tris.len()
                 * (size_of::<[Vec3A; 3]>()
                     + size_of::<[Vec3A; 7]>()
+                    + size_of::<bool>()
                     + size_of::<u32>()
                     + size_of::<ObjectId>()
                     + size_of::<Category>())
@@ -264,7 +268,9 @@ impl SceneBvh {
         out
     }
 
-    fn compute_pseudo_normals(&self) -> Vec<[Vec3A; 7]> {
+    /// Pseudo-normals per triangle, and whether the triangle has an open edge (one used by an
+    /// odd number of triangles after welding): such triangles border holes.
+    fn compute_pseudo_normals(&self) -> (Vec<[Vec3A; 7]>, Vec<bool>) {
         // Weld corners by exact position, so separate objects and split vertices share.
         let key = |p: Vec3A| (p.x.to_bits(), p.y.to_bits(), p.z.to_bits());
         let mut ids: HashMap<(u32, u32, u32), u32> = HashMap::new();
@@ -279,7 +285,7 @@ impl SceneBvh {
             })
             .collect();
         let mut vertex_n = vec![Vec3A::ZERO; ids.len()];
-        let mut edge_n: HashMap<(u32, u32), Vec3A> = HashMap::new();
+        let mut edge_n: HashMap<(u32, u32), (Vec3A, u32)> = HashMap::new();
         let face: Vec<Vec3A> = self
             .tris
             .iter()
@@ -296,29 +302,44 @@ impl SceneBvh {
                     .acos();
                 vertex_n[c[k] as usize] += face[ti] * angle;
                 let e = (c[k].min(c[(k + 1) % 3]), c[k].max(c[(k + 1) % 3]));
-                *edge_n.entry(e).or_insert(Vec3A::ZERO) += face[ti];
+                let entry = edge_n.entry(e).or_insert((Vec3A::ZERO, 0));
+                entry.0 += face[ti];
+                entry.1 += 1;
             }
         }
-        self.tris
-            .iter()
-            .enumerate()
-            .map(|(ti, _)| {
+        let edge = |ti: usize, k: usize| {
+            let c = corner_ids[ti];
+            let key = (c[k].min(c[(k + 1) % 3]), c[k].max(c[(k + 1) % 3]));
+            edge_n.get(&key).copied().unwrap_or((face[ti], 1))
+        };
+        let pseudo = (0..self.tris.len())
+            .map(|ti| {
                 let c = corner_ids[ti];
-                let e = |k: usize| {
-                    let key = (c[k].min(c[(k + 1) % 3]), c[k].max(c[(k + 1) % 3]));
-                    edge_n.get(&key).copied().unwrap_or(face[ti])
-                };
                 [
                     face[ti],
                     vertex_n[c[0] as usize],
                     vertex_n[c[1] as usize],
                     vertex_n[c[2] as usize],
-                    e(0),
-                    e(1),
-                    e(2),
+                    edge(ti, 0).0,
+                    edge(ti, 1).0,
+                    edge(ti, 2).0,
                 ]
             })
-            .collect()
+            .collect();
+        let open = (0..self.tris.len())
+            .map(|ti| (0..3).any(|k| edge(ti, k).1 % 2 == 1))
+            .collect();
+        (pseudo, open)
+    }
+
+    /// Whether the triangle in BVH slot `slot` borders a hole (has an open edge).
+    pub(crate) fn slot_is_open(&self, slot: u32) -> bool {
+        self.open[slot as usize]
+    }
+
+    /// Whether every edge is shared by an even number of triangles (no holes).
+    pub fn is_closed(&self) -> bool {
+        !self.open.iter().any(|&o| o)
     }
 
     /// The exact closest surface point to `p`.
