@@ -170,7 +170,8 @@ pub fn bake_with_bvh(
                 if i0 >= i1 || j0 >= j1 || k0 >= k1 {
                     continue;
                 }
-                let normal = (t[1] - t[0]).cross(t[2] - t[0]).normalize_or_zero();
+                // t[3] is the unit normal (zero for degenerate triangles).
+                let normal = t[3];
                 let has_plane = normal != Vec3A::ZERO;
                 for i in i0..i1 {
                     for j in j0..j1 {
@@ -392,35 +393,51 @@ fn winding_signs(
     }
     let inside_at =
         |b: u32| bvh.winding_number(Vec3::from(pos(band_nodes[b as usize] as usize))) >= 0.5;
-    let decided: Vec<(Vec<u32>, Vec<bool>)> = members
-        .into_par_iter()
-        .map(|(_, list)| {
-            // A component next to a hole can hold both signs without any surface between
-            // them (the winding number passes 0.5 across the hole): evaluate it fully.
-            let near_hole = list
-                .iter()
-                .any(|&b| bvh.slot_is_open(slot[band_nodes[b as usize] as usize]));
-            if near_hole {
-                let signs = list.iter().map(|&b| inside_at(b)).collect();
-                return (list, signs);
-            }
+    // Work is flattened over nodes, not components, so one huge component cannot serialise it.
+    let mut full: Vec<u32> = Vec::new();
+    let mut sampled: Vec<Vec<u32>> = Vec::new();
+    for (_, list) in members {
+        // A component next to a hole can hold both signs without any surface between them
+        // (the winding number passes 0.5 across the hole): evaluate it fully.
+        let near_hole = list
+            .iter()
+            .any(|&b| bvh.slot_is_open(slot[band_nodes[b as usize] as usize]));
+        if near_hole {
+            full.extend_from_slice(&list);
+        } else {
+            sampled.push(list);
+        }
+    }
+    let samples: Vec<(usize, u32)> = sampled
+        .iter()
+        .enumerate()
+        .flat_map(|(c, list)| {
             let stride = list.len().div_ceil(SIGN_SAMPLES).max(1);
-            let samples: Vec<bool> = list.iter().step_by(stride).map(|&b| inside_at(b)).collect();
-            let all_in = samples.iter().all(|&s| s);
-            let all_out = samples.iter().all(|&s| !s);
-            let signs = if all_in || all_out {
-                vec![all_in; list.len()]
-            } else {
-                list.iter().map(|&b| inside_at(b)).collect()
-            };
-            (list, signs)
+            list.iter().step_by(stride).map(move |&b| (c, b))
         })
         .collect();
-    let mut inside = vec![false; band_nodes.len()];
-    for (list, signs) in decided {
-        for (b, s) in list.into_iter().zip(signs) {
-            inside[b as usize] = s;
+    let sample_inside: Vec<bool> = samples.par_iter().map(|&(_, b)| inside_at(b)).collect();
+    let mut votes = vec![(0usize, 0usize); sampled.len()];
+    for (&(c, _), &s) in samples.iter().zip(&sample_inside) {
+        if s {
+            votes[c].0 += 1;
+        } else {
+            votes[c].1 += 1;
         }
+    }
+    let mut inside = vec![false; band_nodes.len()];
+    for (list, &(yes, no)) in sampled.iter().zip(&votes) {
+        if yes > 0 && no > 0 {
+            full.extend_from_slice(list);
+        } else {
+            for &b in list {
+                inside[b as usize] = yes > 0;
+            }
+        }
+    }
+    let full_inside: Vec<bool> = full.par_iter().map(|&b| inside_at(b)).collect();
+    for (&b, s) in full.iter().zip(full_inside) {
+        inside[b as usize] = s;
     }
     inside
 }
