@@ -49,8 +49,7 @@ pub(crate) fn load(path: &Path, options: &ImportOptions) -> Result<Scene> {
     let gltf = gltf::Gltf::from_slice(&bytes).map_err(|e| err(e.to_string()))?;
     let (unit_scale, z_up, sidecar) = resolve_options(path, options)?;
     let base = path.parent().unwrap_or(Path::new("."));
-    let buffers = gltf::import_buffers(&gltf.document, Some(base), gltf.blob.clone())
-        .map_err(|e| err(format!("buffers: {e}")))?;
+    let buffers = load_buffers(&gltf.document, gltf.blob.clone(), base).map_err(err)?;
     let doc = &gltf.document;
     let root_scene = doc
         .default_scene()
@@ -123,7 +122,7 @@ pub(crate) fn load(path: &Path, options: &ImportOptions) -> Result<Scene> {
 }
 
 /// Checks that an accessor's bytes lie inside its buffer, before the reader touches them.
-fn accessor_in_bounds(acc: &gltf::Accessor, buffers: &[gltf::buffer::Data]) -> Result<(), String> {
+fn accessor_in_bounds(acc: &gltf::Accessor, buffers: &[Vec<u8>]) -> Result<(), String> {
     let view = acc.view().ok_or_else(|| {
         format!(
             "accessor {} has no buffer view (sparse accessors are not supported)",
@@ -158,7 +157,7 @@ fn accessor_in_bounds(acc: &gltf::Accessor, buffers: &[gltf::buffer::Data]) -> R
     Ok(())
 }
 
-fn read_mesh(mesh: &gltf::Mesh, buffers: &[gltf::buffer::Data]) -> Result<TriMesh, String> {
+fn read_mesh(mesh: &gltf::Mesh, buffers: &[Vec<u8>]) -> Result<TriMesh, String> {
     let mut out = TriMesh::default();
     for prim in mesh.primitives() {
         if prim.mode() != gltf::mesh::Mode::Triangles {
@@ -174,7 +173,7 @@ fn read_mesh(mesh: &gltf::Mesh, buffers: &[gltf::buffer::Data]) -> Result<TriMes
         if let Some(i) = prim.indices() {
             accessor_in_bounds(&i, buffers)?;
         }
-        let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+        let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d[..]));
         let positions: Vec<Vec3> = reader
             .read_positions()
             .ok_or_else(|| "unreadable POSITION".to_string())?
@@ -222,4 +221,102 @@ fn read_mesh(mesh: &gltf::Mesh, buffers: &[gltf::buffer::Data]) -> Result<TriMes
         out.indices.append(&mut part.indices);
     }
     Ok(out)
+}
+
+/// The bytes of every buffer: the GLB's BIN chunk, a base64 `data:` URI, or a file next to the
+/// glTF (percent-encoded names decoded). Images are never loaded; hsi reads geometry only.
+fn load_buffers(
+    doc: &gltf::Document,
+    mut blob: Option<Vec<u8>>,
+    base: &Path,
+) -> Result<Vec<Vec<u8>>, String> {
+    use base64::Engine as _;
+    let mut out = Vec::new();
+    for buffer in doc.buffers() {
+        let i = buffer.index();
+        let data = match buffer.source() {
+            gltf::buffer::Source::Bin => blob.take().ok_or_else(|| {
+                format!("buffer {i} refers to a BIN chunk the file does not have")
+            })?,
+            gltf::buffer::Source::Uri(uri) if uri.starts_with("data:") => {
+                let (_, payload) = uri
+                    .split_once(";base64,")
+                    .ok_or_else(|| format!("buffer {i}: only base64 data URIs are supported"))?;
+                base64::engine::general_purpose::STANDARD
+                    .decode(payload)
+                    .map_err(|e| format!("buffer {i}: bad base64 data: {e}"))?
+            }
+            gltf::buffer::Source::Uri(uri) => {
+                let file = base.join(percent_decode(uri));
+                std::fs::read(&file).map_err(|e| format!("buffer {i} ({}): {e}", file.display()))?
+            }
+        };
+        if data.len() < buffer.length() {
+            return Err(format!(
+                "buffer {i} has {} bytes, the file declares {}",
+                data.len(),
+                buffer.length()
+            ));
+        }
+        out.push(data);
+    }
+    Ok(out)
+}
+
+/// Decodes `%XX` escapes in a relative URI (`my%20chair.bin` -> `my chair.bin`).
+fn percent_decode(uri: &str) -> String {
+    let bytes = uri.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        let hex = |b: u8| (b as char).to_digit(16);
+        if bytes[i] == b'%'
+            && i + 2 < bytes.len()
+            && let (Some(h), Some(l)) = (hex(bytes[i + 1]), hex(bytes[i + 2]))
+        {
+            out.push((h * 16 + l) as u8);
+            i += 3;
+            continue;
+        }
+        out.push(bytes[i]);
+        i += 1;
+    }
+    String::from_utf8_lossy(&out).into_owned()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percent_escapes_are_decoded() {
+        assert_eq!(percent_decode("my%20chair.bin"), "my chair.bin");
+        assert_eq!(percent_decode("plain.bin"), "plain.bin");
+        assert_eq!(percent_decode("odd%2"), "odd%2");
+    }
+
+    #[test]
+    fn data_uri_buffers_load() {
+        use base64::Engine as _;
+        let mut bin = Vec::new();
+        for v in [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0] {
+            bin.extend_from_slice(&v.to_le_bytes());
+        }
+        let b64 = base64::engine::general_purpose::STANDARD.encode(&bin);
+        let json = format!(
+            r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],
+            "nodes":[{{"name":"stool","mesh":0}}],
+            "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}}}}]}}],
+            "accessors":[{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,0,1]}}],
+            "bufferViews":[{{"buffer":0,"byteLength":36}}],
+            "buffers":[{{"byteLength":36,"uri":"data:application/octet-stream;base64,{b64}"}}]}}"#
+        );
+        let dir = std::env::temp_dir().join(format!("hsi-datauri-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("tri.gltf");
+        std::fs::write(&path, json).unwrap();
+        let scene = load(&path, &ImportOptions::default()).unwrap();
+        assert_eq!(scene.objects()[0].mesh.triangle_count(), 1);
+        assert_eq!(scene.objects()[0].category, crate::Category::Stool);
+    }
 }
