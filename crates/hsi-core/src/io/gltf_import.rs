@@ -197,28 +197,15 @@ fn read_mesh(mesh: &gltf::Mesh, buffers: &[Vec<u8>]) -> Result<TriMesh, String> 
         if let Some(v) = positions.iter().position(|p| !p.is_finite()) {
             return Err(format!("vertex {v} has a non-finite coordinate"));
         }
-        let base = out.positions.len() as u32;
         let mut part = TriMesh {
             positions,
             normals: normals.filter(|v| v.len() == n).unwrap_or_default(),
-            indices: flat
-                .chunks_exact(3)
-                .map(|c| [c[0] + base, c[1] + base, c[2] + base])
-                .collect(),
+            indices: flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
         };
         if part.normals.is_empty() {
-            let local = TriMesh {
-                positions: part.positions.clone(),
-                normals: Vec::new(),
-                indices: part.indices.iter().map(|t| t.map(|v| v - base)).collect(),
-            };
-            let mut l = local;
-            l.recompute_normals();
-            part.normals = l.normals;
+            part.recompute_normals();
         }
-        out.positions.append(&mut part.positions);
-        out.normals.append(&mut part.normals);
-        out.indices.append(&mut part.indices);
+        out.append_transformed(&part, &crate::geometry::Transform::IDENTITY);
     }
     Ok(out)
 }

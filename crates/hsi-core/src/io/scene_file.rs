@@ -18,6 +18,7 @@ use crate::mesh::TriMesh;
 use crate::scene::{ObjectSource, Scene};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
+use std::collections::hash_map::Entry;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -126,17 +127,16 @@ pub fn scene_from_json(text: &str, path: &Path) -> Result<Scene> {
             } => {
                 let full = base.join(mesh_path);
                 let key = (full.clone(), unit_scale.to_bits(), *z_up);
-                if !cache.contains_key(&key) {
-                    let options = super::ImportOptions {
-                        unit_scale: Some(*unit_scale),
-                        z_up: Some(*z_up),
-                        ignore_sidecar: false,
-                    };
-                    let loaded = super::load_scene(&full, &options).map_err(ctx)?;
-                    cache.insert(key.clone(), loaded);
-                }
-                let Some(source_scene) = cache.get(&key) else {
-                    return Err(ctx(HsiError::Generation("cache miss".to_string())));
+                let source_scene = match cache.entry(key) {
+                    Entry::Occupied(e) => e.into_mut(),
+                    Entry::Vacant(e) => {
+                        let options = super::ImportOptions {
+                            unit_scale: Some(*unit_scale),
+                            z_up: Some(*z_up),
+                            ignore_sidecar: false,
+                        };
+                        e.insert(super::load_scene(&full, &options).map_err(ctx)?)
+                    }
                 };
                 pick_mesh(source_scene, node.as_deref()).map_err(ctx)?
             }
