@@ -1,0 +1,585 @@
+//! Queries on a [`NavMesh`]: nearest polygon, A* over polygons, funnel string pulling and
+//! raycasts. A [`NavQuery`] owns the search scratch so repeated queries allocate nothing.
+
+use crate::navmesh::{NO_POLY, NavMesh, PolyId};
+use crate::search::Search;
+use glam::Vec3;
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+/// Why no path was produced.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum PathError {
+    #[error("start {0} is not within the search box of any polygon")]
+    StartOffMesh(Vec3),
+    #[error("goal {0} is not within the search box of any polygon")]
+    GoalOffMesh(Vec3),
+    #[error("start or goal is NaN or infinite")]
+    NonFinite,
+    #[error("start and goal are on separate islands of the mesh")]
+    Unreachable,
+}
+
+impl PathError {
+    /// A short machine-readable reason (the CLI's `reason` field).
+    pub fn reason(&self) -> &'static str {
+        match self {
+            PathError::StartOffMesh(_) => "start_off_mesh",
+            PathError::GoalOffMesh(_) => "goal_off_mesh",
+            PathError::NonFinite => "non_finite",
+            PathError::Unreachable => "unreachable",
+        }
+    }
+}
+
+/// A found path: the polygon corridor and the corner waypoints (start and goal included,
+/// both snapped onto the mesh).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Path {
+    pub corridor: Vec<PolyId>,
+    pub waypoints: Vec<Vec3>,
+}
+
+impl Path {
+    pub fn length_m(&self) -> f32 {
+        self.waypoints.windows(2).map(|w| w[0].distance(w[1])).sum()
+    }
+}
+
+/// Result of [`NavQuery::raycast`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RayHit {
+    /// Fraction of the segment travelled before the wall; `None` when the end is reached.
+    pub t: Option<f32>,
+    /// Outward normal of the wall hit (x-z), zero when none.
+    pub normal: Vec3,
+    /// The polygon where the ray stopped.
+    pub last_poly: PolyId,
+}
+
+#[derive(Clone, Copy)]
+struct Node {
+    g: f32,
+    pos: Vec3,
+    parent: u32,
+    stamp: u32,
+    closed: bool,
+    /// The polygon this state is in.
+    poly: u32,
+}
+
+/// Per-caller search state: node pool, open list and funnel buffers.
+#[derive(Clone)]
+pub struct NavQuery {
+    nodes: Vec<Node>,
+    stamp: u32,
+    open: BinaryHeap<Reverse<(u32, u32)>>,
+    portals: Vec<(Vec3, Vec3)>,
+    /// Half size of the box searched around start and goal, metres.
+    pub search_extents_m: Vec3,
+    /// How paths are searched; see [`PathMode`].
+    pub mode: PathMode,
+    /// [`PathMode::Shortest`] falls back to the corridor search past this many nodes.
+    pub max_search_nodes: usize,
+    search: Search,
+}
+
+/// The path search.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PathMode {
+    /// The shortest path on the mesh (any-angle interval search, [`crate::search`]).
+    #[default]
+    Shortest,
+    /// Detour's way: A* over polygon portals, then the funnel. Faster; the corridor it picks
+    /// is not always the one holding the shortest path.
+    Corridor,
+}
+
+impl Default for NavQuery {
+    fn default() -> Self {
+        NavQuery::new()
+    }
+}
+
+impl NavQuery {
+    pub fn new() -> NavQuery {
+        NavQuery {
+            nodes: Vec::new(),
+            stamp: 0,
+            open: BinaryHeap::new(),
+            portals: Vec::new(),
+            search_extents_m: Vec3::new(1.0, 2.0, 1.0),
+            mode: PathMode::Shortest,
+            max_search_nodes: 200_000,
+            search: Search::default(),
+        }
+    }
+
+    /// The polygon closest to `p` within `search_extents_m`, and the closest point on it.
+    pub fn nearest_poly(&self, mesh: &NavMesh, p: Vec3) -> Option<(PolyId, Vec3)> {
+        if !p.is_finite() {
+            return None;
+        }
+        let e = self.search_extents_m;
+        let (lo, hi) = (p - e, p + e);
+        let mut best: Option<(PolyId, Vec3)> = None;
+        let mut best_d = f32::INFINITY;
+        mesh.for_each_candidate(lo.x, lo.z, hi.x, hi.z, |poly| {
+            let (pmin, pmax) = (mesh.poly_min[poly], mesh.poly_max[poly]);
+            if pmin.x > hi.x
+                || pmax.x < lo.x
+                || pmin.z > hi.z
+                || pmax.z < lo.z
+                || pmin.y > hi.y
+                || pmax.y < lo.y
+            {
+                return;
+            }
+            let (q, _) = mesh.closest_point_on_poly(PolyId(poly as u32), p);
+            let d = (q - p).length_squared();
+            if d < best_d {
+                best_d = d;
+                best = Some((PolyId(poly as u32), q));
+            }
+        });
+        best
+    }
+
+    /// The polygon under (or over) `p` in x-z whose surface height is closest to `p.y`,
+    /// within `max_dy_m`, and that height: ground snapping for characters.
+    pub fn poly_at(&self, mesh: &NavMesh, p: Vec3, max_dy_m: f32) -> Option<(PolyId, f32)> {
+        if !p.is_finite() {
+            return None;
+        }
+        let mut best: Option<(PolyId, f32)> = None;
+        let mut best_dy = max_dy_m;
+        mesh.for_each_candidate(p.x, p.z, p.x, p.z, |poly| {
+            let (pmin, pmax) = (mesh.poly_min[poly], mesh.poly_max[poly]);
+            // The same 0.1 mm tolerance as the inside test: edge points belong to both sides.
+            const TOL: f32 = 1e-4;
+            if pmin.x > p.x + TOL || pmax.x < p.x - TOL || pmin.z > p.z + TOL || pmax.z < p.z - TOL
+            {
+                return;
+            }
+            if let Some(h) = mesh.poly_height(PolyId(poly as u32), p) {
+                let dy = (h - p.y).abs();
+                if dy <= best_dy {
+                    best_dy = dy;
+                    best = Some((PolyId(poly as u32), h));
+                }
+            }
+        });
+        best
+    }
+
+    /// Shortest corridor by A* (node positions on portals, Euclidean heuristic), then the
+    /// corner path through it. Writes into `path`.
+    pub fn find_path(
+        &mut self,
+        mesh: &NavMesh,
+        start: Vec3,
+        goal: Vec3,
+        path: &mut Path,
+    ) -> Result<f32, PathError> {
+        path.corridor.clear();
+        path.waypoints.clear();
+        if !start.is_finite() || !goal.is_finite() {
+            return Err(PathError::NonFinite);
+        }
+        let (sp, s) = self
+            .nearest_poly(mesh, start)
+            .ok_or(PathError::StartOffMesh(start))?;
+        let (gp, g) = self
+            .nearest_poly(mesh, goal)
+            .ok_or(PathError::GoalOffMesh(goal))?;
+        if mesh.island(sp) != mesh.island(gp) {
+            return Err(PathError::Unreachable);
+        }
+        if self.mode == PathMode::Shortest
+            && self.search.shortest(
+                mesh,
+                sp.0,
+                s,
+                gp.0,
+                g,
+                self.max_search_nodes,
+                &mut path.waypoints,
+            )
+        {
+            corridor_along(mesh, sp, &path.waypoints, &mut path.corridor);
+            return Ok(path.length_m());
+        }
+        self.corridor(mesh, sp, s, gp, g, &mut path.corridor)?;
+        self.string_pull(mesh, s, g, &path.corridor, &mut path.waypoints);
+        Ok(path.length_m())
+    }
+
+    /// A* whose states are portals (the directed edge a polygon was entered through), not
+    /// polygons: two ways into one polygon stay separate, so a corridor that arrives a
+    /// little costlier but at a better place is not thrown away.
+    fn corridor(
+        &mut self,
+        mesh: &NavMesh,
+        sp: PolyId,
+        s: Vec3,
+        gp: PolyId,
+        g: Vec3,
+        out: &mut Vec<PolyId>,
+    ) -> Result<(), PathError> {
+        let edges = mesh.indices.len();
+        let (start_node, goal_node) = (edges, edges + 1);
+        if self.nodes.len() < edges + 2 {
+            self.nodes.resize(
+                edges + 2,
+                Node {
+                    g: 0.0,
+                    pos: Vec3::ZERO,
+                    parent: NO_POLY,
+                    stamp: 0,
+                    closed: false,
+                    poly: NO_POLY,
+                },
+            );
+        }
+        self.stamp = self.stamp.wrapping_add(1);
+        if self.stamp == 0 {
+            for n in &mut self.nodes {
+                n.stamp = 0;
+            }
+            self.stamp = 1;
+        }
+        let stamp = self.stamp;
+        self.open.clear();
+        let start = Node {
+            g: 0.0,
+            pos: s,
+            parent: NO_POLY,
+            stamp,
+            closed: false,
+            poly: sp.0,
+        };
+        self.nodes[start_node] = start;
+        if sp == gp {
+            out.push(sp);
+            return Ok(());
+        }
+        self.open
+            .push(Reverse(((s.distance(g)).to_bits(), start_node as u32)));
+        let mut found = false;
+        while let Some(Reverse((fbits, ni))) = self.open.pop() {
+            let ni = ni as usize;
+            let cur = self.nodes[ni];
+            if cur.closed
+                || f32::from_bits(fbits)
+                    > cur.g + cur.pos.distance(g) * (ni != goal_node) as u8 as f32 + 1e-6
+            {
+                continue;
+            }
+            self.nodes[ni].closed = true;
+            if ni == goal_node {
+                found = true;
+                break;
+            }
+            let p = cur.poly;
+            let r = mesh.range(p as usize);
+            let n = r.len();
+            for k in 0..n {
+                let q = mesh.neighbours[r.start + k];
+                if q == NO_POLY {
+                    continue;
+                }
+                let e = r.start + k;
+                let a = mesh.verts[mesh.indices[e] as usize];
+                let b = mesh.verts[mesh.indices[r.start + (k + 1) % n] as usize];
+                // Theta*: if the anchor sees the portal point directly, cost the straight
+                // line from it; otherwise this polygon's entry point becomes the new anchor.
+                // This keeps costs close to the funnelled length.
+                let pos = toward_goal_on_segment(cur.pos, g, a, b);
+                let cost = cur.g + cur.pos.distance(pos);
+                let node = self.nodes[e];
+                if node.stamp == stamp && (node.closed || node.g <= cost) {
+                    continue;
+                }
+                self.nodes[e] = Node {
+                    g: cost,
+                    pos,
+                    parent: ni as u32,
+                    stamp,
+                    closed: false,
+                    poly: q,
+                };
+                if q == gp.0 {
+                    let total = cost + pos.distance(g);
+                    let gn = self.nodes[goal_node];
+                    if gn.stamp != stamp || total < gn.g {
+                        self.nodes[goal_node] = Node {
+                            g: total,
+                            pos: g,
+                            parent: e as u32,
+                            stamp,
+                            closed: false,
+                            poly: gp.0,
+                        };
+                        self.open.push(Reverse((total.to_bits(), goal_node as u32)));
+                    }
+                } else {
+                    self.open
+                        .push(Reverse(((cost + pos.distance(g)).to_bits(), e as u32)));
+                }
+            }
+        }
+        if !found {
+            return Err(PathError::Unreachable);
+        }
+        let mut ni = self.nodes[goal_node].parent;
+        out.push(gp);
+        // Parent links form a tree (closed states are never re-parented); the bound only
+        // guards against a corrupt mesh.
+        let mut guard = edges + 2;
+        while ni != NO_POLY && ni as usize != start_node && guard > 0 {
+            guard -= 1;
+            let node = self.nodes[ni as usize];
+            // Node `ni` entered `node.poly` from its parent's polygon.
+            let parent = node.parent;
+            let from = self.nodes[parent as usize].poly;
+            out.push(PolyId(from));
+            ni = parent;
+        }
+        out.reverse();
+        // Consecutive duplicates cannot occur: each node enters a different polygon.
+        Ok(())
+    }
+
+    /// Funnel algorithm over the corridor's portals (x-z), keeping vertex heights.
+    fn string_pull(
+        &mut self,
+        mesh: &NavMesh,
+        s: Vec3,
+        g: Vec3,
+        corridor: &[PolyId],
+        out: &mut Vec<Vec3>,
+    ) {
+        self.portals.clear();
+        self.portals.push((s, s));
+        for w in corridor.windows(2) {
+            let (a, b) = portal(mesh, w[0], w[1]);
+            // For counter-clockwise polygons the edge's end is on the traveller's left.
+            self.portals.push((b, a));
+        }
+        self.portals.push((g, g));
+        out.push(s);
+        let portals = &self.portals;
+        let (mut apex, mut left, mut right) = (s, s, s);
+        let (mut left_i, mut right_i) = (0usize, 0usize);
+        let mut i = 1;
+        while i < portals.len() {
+            let (l, r) = portals[i];
+            if area2(apex, right, r) >= 0.0 {
+                if same_xz(apex, right) || area2(apex, left, r) < 0.0 {
+                    right = r;
+                    right_i = i;
+                } else {
+                    push_unique(out, left);
+                    apex = left;
+                    right = apex;
+                    right_i = left_i;
+                    i = left_i + 1;
+                    continue;
+                }
+            }
+            if area2(apex, left, l) <= 0.0 {
+                if same_xz(apex, left) || area2(apex, right, l) > 0.0 {
+                    left = l;
+                    left_i = i;
+                } else {
+                    push_unique(out, right);
+                    apex = right;
+                    left = apex;
+                    left_i = right_i;
+                    i = right_i + 1;
+                    continue;
+                }
+            }
+            i += 1;
+        }
+        push_unique(out, g);
+        if out.len() == 1 {
+            out.push(g);
+        }
+    }
+
+    /// Walks the segment `start -> end` across polygons until it leaves the mesh.
+    pub fn raycast(&self, mesh: &NavMesh, start: Vec3, end: Vec3) -> Result<RayHit, PathError> {
+        if !start.is_finite() || !end.is_finite() {
+            return Err(PathError::NonFinite);
+        }
+        let (poly, s) = self
+            .nearest_poly(mesh, start)
+            .ok_or(PathError::StartOffMesh(start))?;
+        Ok(raycast_from(mesh, poly, s, end))
+    }
+}
+
+/// Walks `s -> end` from polygon `start` through shared edges (x-z).
+fn raycast_from(mesh: &NavMesh, start: PolyId, s: Vec3, end: Vec3) -> RayHit {
+    walk_segment(mesh, start, s, end, &mut |_| {})
+}
+
+/// [`raycast_from`], calling `visit` with every polygon the segment crosses, in order.
+fn walk_segment(
+    mesh: &NavMesh,
+    start: PolyId,
+    s: Vec3,
+    end: Vec3,
+    visit: &mut impl FnMut(PolyId),
+) -> RayHit {
+    let mut cur = start;
+    visit(cur);
+    let d = end - s;
+    let mut prev = NO_POLY;
+    for _ in 0..mesh.poly_count() + 1 {
+        let r = mesh.range(cur.0 as usize);
+        let n = r.len();
+        let mut t_exit = f32::INFINITY;
+        let mut exit_k = usize::MAX;
+        for k in 0..n {
+            let a = mesh.verts[mesh.indices[r.start + k] as usize];
+            let b = mesh.verts[mesh.indices[r.start + (k + 1) % n] as usize];
+            // Inward normal of a counter-clockwise edge in x-z.
+            let nx = -(b.z - a.z);
+            let nz = b.x - a.x;
+            let dist = nx * (s.x - a.x) + nz * (s.z - a.z);
+            let along = nx * d.x + nz * d.z;
+            if along < 0.0 {
+                let t = -dist / along;
+                // Through a vertex two edges tie; prefer the one that leads on, so a path
+                // grazing a corner or running along an edge is not taken for a wall hit.
+                let leads_on = |k: usize| {
+                    let q = mesh.neighbours[r.start + k];
+                    q != NO_POLY && q != prev
+                };
+                if t < t_exit - 1e-5
+                    || (t < t_exit + 1e-5
+                        && exit_k != usize::MAX
+                        && !leads_on(exit_k)
+                        && leads_on(k))
+                {
+                    t_exit = t;
+                    exit_k = k;
+                }
+            }
+        }
+        if exit_k == usize::MAX || t_exit >= 1.0 - 1e-5 {
+            return RayHit {
+                t: None,
+                normal: Vec3::ZERO,
+                last_poly: cur,
+            };
+        }
+        let next = mesh.neighbours[r.start + exit_k];
+        if next == NO_POLY || next == prev {
+            let a = mesh.verts[mesh.indices[r.start + exit_k] as usize];
+            let b = mesh.verts[mesh.indices[r.start + (exit_k + 1) % n] as usize];
+            let normal = Vec3::new(b.z - a.z, 0.0, -(b.x - a.x)).normalize_or_zero();
+            return RayHit {
+                t: Some(t_exit.max(0.0)),
+                normal,
+                last_poly: cur,
+            };
+        }
+        prev = cur.0;
+        cur = PolyId(next);
+        visit(cur);
+    }
+    RayHit {
+        t: Some(0.0),
+        normal: Vec3::ZERO,
+        last_poly: cur,
+    }
+}
+
+/// The polygons a waypoint path crosses, in order.
+fn corridor_along(mesh: &NavMesh, sp: PolyId, waypoints: &[Vec3], out: &mut Vec<PolyId>) {
+    out.clear();
+    let mut cur = sp;
+    let mut push = |p: PolyId| {
+        if out.last() != Some(&p) {
+            out.push(p);
+        }
+    };
+    for (i, w) in waypoints.windows(2).enumerate() {
+        if i > 0 {
+            // A corner: start in the polygon of its fan the segment leaves through.
+            let d = Vec3::new(w[1].x - w[0].x, 0.0, w[1].z - w[0].z).normalize_or_zero();
+            let probe = w[0] + d * 1e-3;
+            let mut best = (f32::INFINITY, cur);
+            mesh.for_each_candidate(probe.x, probe.z, probe.x, probe.z, |p| {
+                if let Some(h) = mesh.poly_height(PolyId(p as u32), probe) {
+                    let dy = (h - w[0].y).abs();
+                    if dy < best.0 {
+                        best = (dy, PolyId(p as u32));
+                    }
+                }
+            });
+            cur = best.1;
+        }
+        let hit = walk_segment(mesh, cur, w[0], w[1], &mut push);
+        cur = hit.last_poly;
+    }
+}
+
+/// The shared edge `(a, b)` of `from` leading to `to`, in `from`'s winding.
+fn portal(mesh: &NavMesh, from: PolyId, to: PolyId) -> (Vec3, Vec3) {
+    let r = mesh.range(from.0 as usize);
+    let n = r.len();
+    for k in 0..n {
+        if mesh.neighbours[r.start + k] == to.0 {
+            return (
+                mesh.verts[mesh.indices[r.start + k] as usize],
+                mesh.verts[mesh.indices[r.start + (k + 1) % n] as usize],
+            );
+        }
+    }
+    let c = mesh.centroids[from.0 as usize];
+    (c, c)
+}
+
+#[inline]
+fn area2(a: Vec3, b: Vec3, c: Vec3) -> f32 {
+    (b.x - a.x) * (c.z - a.z) - (c.x - a.x) * (b.z - a.z)
+}
+
+#[inline]
+fn same_xz(a: Vec3, b: Vec3) -> bool {
+    (a.x - b.x).abs() < 1e-6 && (a.z - b.z).abs() < 1e-6
+}
+
+fn push_unique(out: &mut Vec<Vec3>, p: Vec3) {
+    if out.last().is_none_or(|&q| q.distance_squared(p) > 1e-12) {
+        out.push(p);
+    }
+}
+
+/// Where the line `from -> goal` crosses segment `ab` (clamped to it): the portal point a
+/// taut path through this portal would use.
+fn toward_goal_on_segment(from: Vec3, goal: Vec3, a: Vec3, b: Vec3) -> Vec3 {
+    let (dx, dz) = (goal.x - from.x, goal.z - from.z);
+    let (ex, ez) = (b.x - a.x, b.z - a.z);
+    let denom = ex * dz - ez * dx;
+    if denom.abs() < 1e-9 {
+        return closest_on_segment(from, a, b);
+    }
+    // Solve from + d * s = a + e * t for t (cross both sides with d).
+    let t = ((from.x - a.x) * dz - (from.z - a.z) * dx) / denom;
+    a + (b - a) * t.clamp(0.0, 1.0)
+}
+
+fn closest_on_segment(p: Vec3, a: Vec3, b: Vec3) -> Vec3 {
+    let ab = b - a;
+    let len2 = ab.x * ab.x + ab.z * ab.z;
+    if len2 <= 0.0 {
+        return a;
+    }
+    let t = (((p.x - a.x) * ab.x + (p.z - a.z) * ab.z) / len2).clamp(0.0, 1.0);
+    a + ab * t
+}
