@@ -31,8 +31,9 @@ pub struct PathFollower {
 impl Default for PathFollower {
     fn default() -> Self {
         PathFollower {
-            arrival_radius_m: 0.15,
-            waypoint_radius_m: 0.25,
+            arrival_radius_m: 0.1,
+            // Small: a larger radius turns early and cuts the corner the path goes around.
+            waypoint_radius_m: 0.05,
             replan_distance_m: 0.25,
             path: Path::default(),
             next: 0,

@@ -51,7 +51,7 @@ impl Path {
 pub struct RayHit {
     /// Fraction of the segment travelled before the wall; `None` when the end is reached.
     pub t: Option<f32>,
-    /// Outward normal of the wall hit (x-z), zero when none.
+    /// Normal of the wall hit (x-z), pointing back to the walkable side; zero when none.
     pub normal: Vec3,
     /// The polygon where the ray stopped.
     pub last_poly: PolyId,
@@ -480,7 +480,8 @@ fn walk_segment(
         if next == NO_POLY || next == prev {
             let a = mesh.verts[mesh.indices[r.start + exit_k] as usize];
             let b = mesh.verts[mesh.indices[r.start + (exit_k + 1) % n] as usize];
-            let normal = Vec3::new(b.z - a.z, 0.0, -(b.x - a.x)).normalize_or_zero();
+            // Facing back into the walkable side, like the wall's surface normal.
+            let normal = Vec3::new(-(b.z - a.z), 0.0, b.x - a.x).normalize_or_zero();
             return RayHit {
                 t: Some(t_exit.max(0.0)),
                 normal,
