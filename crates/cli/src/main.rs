@@ -1,5 +1,6 @@
 //! `hsi`: the headless command line of hsi.
 
+mod navmesh_cmd;
 mod plan;
 mod scene_cmd;
 mod sdf_cmd;
@@ -23,6 +24,9 @@ enum Command {
     /// Bake, query and slice signed distance fields.
     #[command(subcommand)]
     Sdf(sdf_cmd::SdfCommand),
+    /// Bake, export and query navigation meshes.
+    #[command(subcommand)]
+    Navmesh(navmesh_cmd::NavmeshCommand),
 }
 
 fn main() -> ExitCode {
@@ -30,6 +34,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Scene(cmd) => scene_cmd::run(cmd),
         Command::Sdf(cmd) => sdf_cmd::run(cmd),
+        Command::Navmesh(cmd) => navmesh_cmd::run(cmd),
     };
     match result {
         Ok(code) => code,

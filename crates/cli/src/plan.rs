@@ -17,8 +17,17 @@ pub enum View {
 /// Wall height kept in the cut-away `iso` view.
 const WALL_CUT_M: f32 = 0.3;
 
+/// Extra things drawn over the scene: navmesh polygons and paths.
+#[derive(Debug, Clone, Default)]
+pub struct Overlay {
+    /// Convex polygons (world positions), filled translucent green and outlined.
+    pub polygons: Vec<Vec<Vec3>>,
+    /// Polylines, drawn thick in orange.
+    pub paths: Vec<Vec<Vec3>>,
+}
+
 /// Renders `scene` to PNG bytes.
-pub fn draw(scene: &Scene, pixels_per_m: f32, view: View) -> Result<Vec<u8>> {
+pub fn draw(scene: &Scene, pixels_per_m: f32, view: View, overlay: &Overlay) -> Result<Vec<u8>> {
     let b = scene.world_aabb();
     if b.is_empty() {
         bail!("scene `{}` is empty: nothing to draw", scene.name);
@@ -123,6 +132,54 @@ pub fn draw(scene: &Scene, pixels_per_m: f32, view: View) -> Result<Vec<u8>> {
             }
         }
     };
+    let line = |img: &mut image::RgbImage, a: Vec3, b: Vec3, r: f32, rgb: [u8; 3]| {
+        let (p, q) = (to_px(a).truncate(), to_px(b).truncate());
+        let n = (p.distance(q) / (0.5 * r.max(0.5))).ceil().max(1.0) as usize;
+        for k in 0..=n {
+            let c = a.lerp(b, k as f32 / n as f32);
+            dot(img, c, r, rgb);
+        }
+    };
+    for poly in &overlay.polygons {
+        let q: Vec<Vec2> = poly.iter().map(|&p| to_px(p).truncate()).collect();
+        let lo_px = q
+            .iter()
+            .fold(Vec2::splat(f32::INFINITY), |a, &b| a.min(b))
+            .floor()
+            .max(Vec2::ZERO);
+        let hi_px = q
+            .iter()
+            .fold(Vec2::splat(f32::NEG_INFINITY), |a, &b| a.max(b))
+            .ceil()
+            .min(Vec2::new(w as f32, h as f32));
+        let n = q.len();
+        for y in lo_px.y as u32..hi_px.y.max(0.0) as u32 {
+            for x in lo_px.x as u32..hi_px.x.max(0.0) as u32 {
+                let s = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+                let sides: Vec<f32> = (0..n)
+                    .map(|k| (q[(k + 1) % n] - q[k]).perp_dot(s - q[k]))
+                    .collect();
+                if sides.iter().all(|&v| v >= 0.0) || sides.iter().all(|&v| v <= 0.0) {
+                    let px = img.get_pixel_mut(x, y);
+                    for (c, t) in px.0.iter_mut().zip([60u8, 200, 90]) {
+                        *c = ((*c as f32) * 0.55 + t as f32 * 0.45) as u8;
+                    }
+                }
+            }
+        }
+        for k in 0..n {
+            line(&mut img, poly[k], poly[(k + 1) % n], 0.5, [30, 110, 50]);
+        }
+    }
+    for path in &overlay.paths {
+        let r = (0.03 * pixels_per_m).max(1.5);
+        for wp in path.windows(2) {
+            line(&mut img, wp[0], wp[1], r, [240, 120, 0]);
+        }
+        for &p in path {
+            dot(&mut img, p, r * 1.8, [200, 60, 0]);
+        }
+    }
     let r = (0.05 * pixels_per_m).max(2.0);
     for o in scene.objects() {
         for a in o.world_anchors() {

@@ -77,6 +77,12 @@ pub enum SceneCommand {
         /// `top` looks straight down; `iso` looks at 45 degrees with walls cut away.
         #[arg(long, value_enum, default_value = "top")]
         view: crate::plan::View,
+        /// Draw this navmesh (from `hsi navmesh bake`) over the scene.
+        #[arg(long)]
+        navmesh: Option<PathBuf>,
+        /// With --navmesh: also draw the path between two points, `x,y,z:x,y,z` (repeatable).
+        #[arg(long, allow_hyphen_values = true)]
+        path: Vec<String>,
         #[command(flatten)]
         import: ImportArgs,
     },
@@ -97,7 +103,7 @@ pub struct ImportArgs {
 }
 
 impl ImportArgs {
-    fn options(&self) -> ImportOptions {
+    pub fn options(&self) -> ImportOptions {
         ImportOptions {
             unit_scale: self.unit_scale,
             z_up: self.z_up.then_some(true),
@@ -166,13 +172,45 @@ pub fn run(cmd: SceneCommand) -> Result<ExitCode> {
             output,
             pixels_per_m,
             view,
+            navmesh,
+            path,
             import,
         } => {
             let s = load(scene.as_deref(), &import)?;
             if !(pixels_per_m.is_finite() && (1.0..=1000.0).contains(&pixels_per_m)) {
                 bail!("--pixels-per-m must be between 1 and 1000");
             }
-            let png = crate::plan::draw(&s, pixels_per_m, view)?;
+            let mut overlay = crate::plan::Overlay::default();
+            if let Some(nav) = navmesh {
+                let mesh = hsi_navmesh::NavMesh::load(&nav)?;
+                for p in 0..mesh.poly_count() {
+                    let id = hsi_navmesh::PolyId(p as u32);
+                    overlay.polygons.push(
+                        mesh.poly_indices(id)
+                            .iter()
+                            .map(|&i| mesh.vertices()[i as usize])
+                            .collect(),
+                    );
+                }
+                let mut query = hsi_navmesh::NavQuery::new();
+                for spec in &path {
+                    let (a, b) = spec
+                        .split_once(':')
+                        .with_context(|| format!("--path `{spec}` is not `x,y,z:x,y,z`"))?;
+                    let (a, b) = (
+                        crate::navmesh_cmd::parse_point(a)?,
+                        crate::navmesh_cmd::parse_point(b)?,
+                    );
+                    let mut p = hsi_navmesh::Path::default();
+                    query
+                        .find_path(&mesh, a, b, &mut p)
+                        .with_context(|| format!("path {spec}"))?;
+                    overlay.paths.push(p.waypoints.clone());
+                }
+            } else if !path.is_empty() {
+                bail!("--path needs --navmesh");
+            }
+            let png = crate::plan::draw(&s, pixels_per_m, view, &overlay)?;
             io::write_atomic(&output, &png)?;
             eprintln!("wrote {}", output.display());
             Ok(ExitCode::SUCCESS)

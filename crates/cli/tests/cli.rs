@@ -209,6 +209,10 @@ fn every_command_has_help() {
         vec!["scene", "info", "--help"],
         vec!["scene", "check", "--help"],
         vec!["scene", "plan", "--help"],
+        vec!["navmesh", "--help"],
+        vec!["navmesh", "bake", "--help"],
+        vec!["navmesh", "export", "--help"],
+        vec!["navmesh", "path", "--help"],
     ] {
         let out = hsi(&args);
         assert!(out.status.success(), "{args:?}");
@@ -403,4 +407,186 @@ fn sdf_bad_input_gets_one_line_errors() {
         );
     }
     assert!(!d.join("a.sdf").exists());
+}
+
+#[test]
+fn navmesh_bake_export_path_and_plan() {
+    let d = tmp("navmesh");
+    let nav = d.join("nav.bin");
+    let out = hsi(&[
+        "navmesh",
+        "bake",
+        "../../assets/scenes/default_living.json",
+        "-o",
+        nav.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let stages: Vec<&str> = report["stages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["stage"].as_str().unwrap())
+        .collect();
+    assert_eq!(stages.len(), 8);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("rasterize"));
+    let obj = d.join("nav.obj");
+    assert!(
+        hsi(&[
+            "navmesh",
+            "export",
+            nav.to_str().unwrap(),
+            "-o",
+            obj.to_str().unwrap()
+        ])
+        .status
+        .success()
+    );
+    let text = std::fs::read_to_string(&obj).unwrap();
+    assert_eq!(
+        text.lines().filter(|l| l.starts_with("f ")).count() as u64,
+        report["polygons"].as_u64().unwrap()
+    );
+
+    let path = |from: &str, to: &str| -> serde_json::Value {
+        let out = hsi(&[
+            "navmesh",
+            "path",
+            nav.to_str().unwrap(),
+            "--from",
+            from,
+            "--to",
+            to,
+            "--json",
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let found = path("-1.5,0,-1", "1.5,0,1.5");
+    assert_eq!(found["found"], true);
+    let wps = found["waypoints"].as_array().unwrap();
+    assert!(wps.len() >= 2);
+    let len = found["length_m"].as_f64().unwrap();
+    let straight = ((3.0f64).powi(2) + 2.5f64.powi(2)).sqrt();
+    assert!(len >= straight - 0.05, "{len}");
+    let off = path("-1.5,0,-1", "40,0,1.5");
+    assert_eq!(off["found"], false);
+    assert_eq!(off["reason"], "goal_off_mesh");
+
+    let png = d.join("nav.png");
+    let out = hsi(&[
+        "scene",
+        "plan",
+        "../../assets/scenes/default_living.json",
+        "--navmesh",
+        nav.to_str().unwrap(),
+        "--path=-1.5,0,-1:1.5,0,1.5",
+        "-o",
+        png.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn navmesh_bad_input_gets_one_line_errors() {
+    let d = tmp("navmesh-bad");
+    let junk = d.join("junk.bin");
+    std::fs::write(&junk, b"not a navmesh").unwrap();
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (
+            vec![
+                "navmesh".into(),
+                "path".into(),
+                junk.display().to_string(),
+                "--from".into(),
+                "0,0,0".into(),
+                "--to".into(),
+                "1,0,1".into(),
+            ],
+            "junk.bin",
+        ),
+        (
+            vec![
+                "navmesh".into(),
+                "export".into(),
+                d.join("missing.bin").display().to_string(),
+                "-o".into(),
+                d.join("x.obj").display().to_string(),
+            ],
+            "missing.bin",
+        ),
+        (
+            vec![
+                "navmesh".into(),
+                "bake".into(),
+                "../../assets/scenes/default_living.json".into(),
+                "--cell-m".into(),
+                "0".into(),
+                "-o".into(),
+                d.join("n.bin").display().to_string(),
+            ],
+            "cell_size_m",
+        ),
+        (
+            vec![
+                "navmesh".into(),
+                "bake".into(),
+                "../../assets/scenes/default_living.json".into(),
+                "--radius-m".into(),
+                "NaN".into(),
+                "-o".into(),
+                d.join("n.bin").display().to_string(),
+            ],
+            "agent_radius_m",
+        ),
+    ];
+    for (args, needle) in cases {
+        let args: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
+        let out = hsi(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+        assert!(!err.contains("panicked"));
+    }
+    // A NaN point is an error before any search.
+    let nav = d.join("nav.bin");
+    assert!(
+        hsi(&[
+            "navmesh",
+            "bake",
+            "../../assets/scenes/default_living.json",
+            "-o",
+            nav.to_str().unwrap()
+        ])
+        .status
+        .success()
+    );
+    let out = hsi(&[
+        "navmesh",
+        "path",
+        nav.to_str().unwrap(),
+        "--from",
+        "nan,0,0",
+        "--to",
+        "1,0,1",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(!d.join("n.bin").exists(), "no output is written on error");
+    std::fs::remove_dir_all(&d).unwrap();
 }
