@@ -34,6 +34,8 @@ pub struct NavMesh {
     pub(crate) fan: Vec<u32>,
     /// Reflex wall corners: the only places a shortest path can bend.
     pub(crate) corner: Vec<bool>,
+    /// Per corner, the far ends of its two wall edges (`u32::MAX` when not exactly two).
+    pub(crate) corner_walls: Vec<[u32; 2]>,
 }
 
 /// Polygons bucketed by their x-z bounds.
@@ -103,6 +105,7 @@ impl NavMesh {
             fan_start: Vec::new(),
             fan: Vec::new(),
             corner: Vec::new(),
+            corner_walls: Vec::new(),
         }
     }
 
@@ -203,6 +206,14 @@ impl NavMesh {
         // Walkable angle at each vertex, and whether a wall edge touches it.
         let mut angle = vec![0f32; nv];
         let mut on_wall = vec![false; nv];
+        let mut walls = vec![[u32::MAX; 2]; nv];
+        let mut wall_count = vec![0u8; nv];
+        let mut add_wall = |v: usize, other: u32| {
+            if (wall_count[v] as usize) < 2 {
+                walls[v][wall_count[v] as usize] = other;
+            }
+            wall_count[v] = wall_count[v].saturating_add(1);
+        };
         for p in 0..self.poly_count() {
             let r = self.range(p);
             let n = r.len();
@@ -219,13 +230,25 @@ impl NavMesh {
                 );
                 angle[v] += a.angle_to(b).abs();
                 if self.neighbours[r.start + k] == NO_POLY {
+                    let w = self.indices[r.start + (k + 1) % n] as usize;
                     on_wall[v] = true;
-                    on_wall[self.indices[r.start + (k + 1) % n] as usize] = true;
+                    on_wall[w] = true;
+                    add_wall(v, w as u32);
+                    add_wall(w, v as u32);
                 }
             }
         }
         self.corner = (0..nv)
             .map(|v| on_wall[v] && angle[v] > std::f32::consts::PI + 1e-3)
+            .collect();
+        self.corner_walls = (0..nv)
+            .map(|v| {
+                if wall_count[v] == 2 {
+                    walls[v]
+                } else {
+                    [u32::MAX; 2]
+                }
+            })
             .collect();
         self.fan_start = fan_start;
         self.fan = fan;

@@ -42,8 +42,12 @@ pub struct Path {
 
 impl Path {
     pub fn length_m(&self) -> f32 {
-        self.waypoints.windows(2).map(|w| w[0].distance(w[1])).sum()
+        length_m(&self.waypoints)
     }
+}
+
+fn length_m(waypoints: &[Vec3]) -> f32 {
+    waypoints.windows(2).map(|w| w[0].distance(w[1])).sum()
 }
 
 /// Result of [`NavQuery::raycast`].
@@ -82,6 +86,7 @@ pub struct NavQuery {
     /// [`PathMode::Shortest`] falls back to the corridor search past this many nodes.
     pub max_search_nodes: usize,
     search: Search,
+    scratch_waypoints: Vec<Vec3>,
 }
 
 /// The path search.
@@ -112,6 +117,7 @@ impl NavQuery {
             mode: PathMode::Shortest,
             max_search_nodes: 200_000,
             search: Search::default(),
+            scratch_waypoints: Vec::new(),
         }
     }
 
@@ -195,22 +201,31 @@ impl NavQuery {
         if mesh.island(sp) != mesh.island(gp) {
             return Err(PathError::Unreachable);
         }
-        if self.mode == PathMode::Shortest
-            && self.search.shortest(
-                mesh,
-                sp.0,
-                s,
-                gp.0,
-                g,
-                self.max_search_nodes,
-                &mut path.waypoints,
-            )
-        {
-            corridor_along(mesh, sp, &path.waypoints, &mut path.corridor);
-            return Ok(path.length_m());
-        }
         self.corridor(mesh, sp, s, gp, g, &mut path.corridor)?;
         self.string_pull(mesh, s, g, &path.corridor, &mut path.waypoints);
+        let corridor_len = path.length_m();
+        if self.mode == PathMode::Corridor {
+            return Ok(corridor_len);
+        }
+        // The corridor path bounds the exact search, which then only looks at the few
+        // alternatives that could be shorter.
+        let mut waypoints = std::mem::take(&mut self.scratch_waypoints);
+        let max_nodes = self.max_search_nodes;
+        if self.search.shortest(
+            mesh,
+            sp.0,
+            s,
+            gp.0,
+            g,
+            max_nodes,
+            corridor_len,
+            &mut waypoints,
+        ) && length_m(&waypoints) < corridor_len
+        {
+            std::mem::swap(&mut path.waypoints, &mut waypoints);
+            corridor_along(mesh, sp, &path.waypoints, &mut path.corridor);
+        }
+        self.scratch_waypoints = waypoints;
         Ok(path.length_m())
     }
 

@@ -32,8 +32,10 @@ enum Kind {
         poly: u32,
         from: u32,
     },
-    /// Bend at mesh vertex `vertex`; `g` is the cost there.
-    Turn { vertex: u32 },
+    /// Bend at mesh vertex `vertex`; `g` is the cost there. `side` (+1 or -1, 0 when
+    /// unknown) is the side of the line from the previous root where the corner's walls
+    /// are: a taut path turns towards them, so only that side is searched from here.
+    Turn { vertex: u32, side: i8 },
     /// The goal, seen from the root; `g` is the total.
     Goal,
 }
@@ -57,6 +59,8 @@ pub(crate) struct Search {
     stamp: u32,
     goal: Vec2,
     goal_poly: u32,
+    /// Nodes whose lower bound exceeds this are never pushed (a known path's length).
+    bound: f32,
 }
 
 #[inline]
@@ -132,6 +136,7 @@ impl Search {
         gp: u32,
         g: Vec3,
         max_nodes: usize,
+        bound: f32,
         out: &mut Vec<Vec3>,
     ) -> bool {
         out.clear();
@@ -157,12 +162,14 @@ impl Search {
         self.open.clear();
         self.goal = xz(g);
         self.goal_poly = gp;
+        // Slack for rounding: the bound is a path found by another search, in 3D.
+        self.bound = bound * (1.0 + 1e-5) + 1e-4;
         self.roots.push(Root {
             p: s,
             parent: NONE,
             g: 0.0,
         });
-        self.expand_fan_poly(mesh, 0, sp, NONE);
+        self.expand_fan_poly(mesh, 0, sp, NONE, None);
         while let Some(Reverse((_, ni))) = self.open.pop() {
             if self.nodes.len() > max_nodes {
                 return false;
@@ -179,7 +186,7 @@ impl Search {
                     out.reverse();
                     return true;
                 }
-                Kind::Turn { vertex } => {
+                Kind::Turn { vertex, side } => {
                     let v = vertex as usize;
                     if self.expanded[v] == self.stamp || node.g > self.best[v] {
                         continue;
@@ -191,9 +198,11 @@ impl Search {
                         parent: node.root,
                         g: node.g,
                     });
+                    let from = xz(self.roots[node.root as usize].p);
+                    let shadow = (side != 0).then(|| (from, xz(mesh.verts[v]), side as f32));
                     for fi in mesh.fan_start[v]..mesh.fan_start[v + 1] {
                         let f = mesh.fan[fi as usize];
-                        self.expand_fan_poly(mesh, r, f, vertex);
+                        self.expand_fan_poly(mesh, r, f, vertex, shadow);
                     }
                 }
                 Kind::Interval {
@@ -208,6 +217,9 @@ impl Search {
     }
 
     fn push(&mut self, kind: Kind, root: u32, g: f32, f: f32) {
+        if f > self.bound {
+            return;
+        }
         let i = self.nodes.len() as u32;
         self.nodes.push(Node { kind, root, g });
         self.open.push(Reverse((f.max(0.0).to_bits(), i)));
@@ -215,13 +227,38 @@ impl Search {
 
     fn push_turn(&mut self, mesh: &NavMesh, vertex: u32, root: u32, g: f32) {
         let v = vertex as usize;
+        // Only a corner the line from the root grazes (both its walls on one side) can be
+        // where a shortest path bends.
+        let [a, b] = mesh.corner_walls[v];
+        if a != u32::MAX {
+            let (rp, w) = (xz(self.roots[root as usize].p), xz(mesh.verts[v]));
+            let sa = area2(rp, w, xz(mesh.verts[a as usize]));
+            let sb = area2(rp, w, xz(mesh.verts[b as usize]));
+            if (sa > EPS_AREA && sb < -EPS_AREA) || (sa < -EPS_AREA && sb > EPS_AREA) {
+                return;
+            }
+        }
+        let side = if a == u32::MAX {
+            0
+        } else {
+            let (rp, w) = (xz(self.roots[root as usize].p), xz(mesh.verts[v]));
+            let sum =
+                area2(rp, w, xz(mesh.verts[a as usize])) + area2(rp, w, xz(mesh.verts[b as usize]));
+            if sum > 0.0 {
+                1
+            } else if sum < 0.0 {
+                -1
+            } else {
+                0
+            }
+        };
         if self.best_stamp[v] == self.stamp && g >= self.best[v] {
             return;
         }
         self.best_stamp[v] = self.stamp;
         self.best[v] = g;
         let f = g + xz(mesh.verts[v]).distance(self.goal);
-        self.push(Kind::Turn { vertex }, root, g, f);
+        self.push(Kind::Turn { vertex, side }, root, g, f);
     }
 
     fn push_interval(&mut self, root: u32, left: Vec2, right: Vec2, poly: u32, from: u32) {
@@ -247,10 +284,33 @@ impl Search {
 
     /// From a point that sees all of convex polygon `poly` (the start inside it, or a corner
     /// that is one of its vertices): every edge is visible, every corner a possible turn.
-    fn expand_fan_poly(&mut self, mesh: &NavMesh, root: u32, poly: u32, at_vertex: u32) {
+    fn expand_fan_poly(
+        &mut self,
+        mesh: &NavMesh,
+        root: u32,
+        poly: u32,
+        at_vertex: u32,
+        shadow: Option<(Vec2, Vec2, f32)>,
+    ) {
         let r = self.roots[root as usize];
         let rp = xz(r.p);
-        if poly == self.goal_poly {
+        // Keeps the part of segment a -> b on the shadow side of the line into the corner.
+        let keep = |a: Vec2, b: Vec2| -> Option<(f32, f32)> {
+            let Some((from, w, side)) = shadow else {
+                return Some((0.0, 1.0));
+            };
+            let (ca, cb) = (
+                side * area2(from, w, a) + EPS_AREA,
+                side * area2(from, w, b) + EPS_AREA,
+            );
+            match (ca >= 0.0, cb >= 0.0) {
+                (true, true) => Some((0.0, 1.0)),
+                (false, false) => None,
+                (true, false) => Some((0.0, ca / (ca - cb))),
+                (false, true) => Some((ca / (ca - cb), 1.0)),
+            }
+        };
+        if poly == self.goal_poly && keep(self.goal, self.goal).is_some() {
             let total = r.g + rp.distance(self.goal);
             self.push(Kind::Goal, root, total, total);
         }
@@ -259,17 +319,18 @@ impl Search {
         for k in 0..n {
             let a = mesh.indices[range.start + k];
             let b = mesh.indices[range.start + (k + 1) % n];
-            if a != at_vertex && mesh.corner[a as usize] {
-                let d = rp.distance(xz(mesh.verts[a as usize]));
-                self.push_turn(mesh, a, root, r.g + d);
+            let (pa, pb) = (xz(mesh.verts[a as usize]), xz(mesh.verts[b as usize]));
+            if a != at_vertex && mesh.corner[a as usize] && keep(pa, pa).is_some() {
+                self.push_turn(mesh, a, root, r.g + rp.distance(pa));
             }
             let q = mesh.neighbours[range.start + k];
             if q == NO_POLY || a == at_vertex || b == at_vertex {
                 continue;
             }
             // Counter-clockwise edge a -> b: seen from inside, b is on the left.
-            let (pa, pb) = (xz(mesh.verts[a as usize]), xz(mesh.verts[b as usize]));
-            self.push_interval(root, pb, pa, q, poly);
+            if let Some((t0, t1)) = keep(pa, pb) {
+                self.push_interval(root, pa.lerp(pb, t1), pa.lerp(pb, t0), q, poly);
+            }
         }
     }
 
@@ -294,9 +355,10 @@ impl Search {
             let a = mesh.indices[range.start + k];
             let b = mesh.indices[range.start + (k + 1) % n];
             let (pa, pb) = (xz(mesh.verts[a as usize]), xz(mesh.verts[b as usize]));
+            // Polyanya's rule: bend only at a corner that ends the visible interval.
             if mesh.corner[a as usize]
                 && pa.distance_squared(rp) > 1e-12
-                && in_wedge(rp, right, left, pa)
+                && (pa.distance_squared(left) < 1e-12 || pa.distance_squared(right) < 1e-12)
             {
                 self.push_turn(mesh, a, root, r.g + rp.distance(pa));
             }
@@ -305,7 +367,9 @@ impl Search {
                 continue;
             }
             if let Some((t0, t1)) = clip_to_wedge(rp, right, left, pa, pb) {
-                let (x0, x1) = (pa.lerp(pb, t0), pa.lerp(pb, t1));
+                // Unclipped ends stay bit-exact vertices, so the bend test above sees them.
+                let x0 = if t0 <= 0.0 { pa } else { pa.lerp(pb, t0) };
+                let x1 = if t1 >= 1.0 { pb } else { pa.lerp(pb, t1) };
                 self.push_interval(root, x1, x0, q, poly);
             }
         }
