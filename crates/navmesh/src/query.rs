@@ -68,8 +68,6 @@ struct Node {
     parent: u32,
     stamp: u32,
     closed: bool,
-    /// The polygon this state is in.
-    poly: u32,
 }
 
 /// Per-caller search state: node pool, open list and funnel buffers.
@@ -139,6 +137,10 @@ impl NavQuery {
                 || pmin.y > hi.y
                 || pmax.y < lo.y
             {
+                return;
+            }
+            // The box is a lower bound on the distance: skip polygons that cannot win.
+            if (pmin - p).max(p - pmax).max(Vec3::ZERO).length_squared() >= best_d {
                 return;
             }
             let (q, _) = mesh.closest_point_on_poly(PolyId(poly as u32), p);
@@ -229,9 +231,10 @@ impl NavQuery {
         Ok(path.length_m())
     }
 
-    /// A* whose states are portals (the directed edge a polygon was entered through), not
-    /// polygons: two ways into one polygon stay separate, so a corridor that arrives a
-    /// little costlier but at a better place is not thrown away.
+    /// A* over polygons, Detour's way: each polygon is entered at one point on its portal
+    /// (where the line to the goal crosses it, clamped), costs are straight lines between
+    /// entry points. Fast, but the corridor is not always the one holding the shortest path;
+    /// [`PathMode::Shortest`] corrects that.
     fn corridor(
         &mut self,
         mesh: &NavMesh,
@@ -241,18 +244,16 @@ impl NavQuery {
         g: Vec3,
         out: &mut Vec<PolyId>,
     ) -> Result<(), PathError> {
-        let edges = mesh.indices.len();
-        let (start_node, goal_node) = (edges, edges + 1);
-        if self.nodes.len() < edges + 2 {
+        let np = mesh.poly_count();
+        if self.nodes.len() < np {
             self.nodes.resize(
-                edges + 2,
+                np,
                 Node {
                     g: 0.0,
                     pos: Vec3::ZERO,
                     parent: NO_POLY,
                     stamp: 0,
                     closed: false,
-                    poly: NO_POLY,
                 },
             );
         }
@@ -265,37 +266,32 @@ impl NavQuery {
         }
         let stamp = self.stamp;
         self.open.clear();
-        let start = Node {
+        if sp == gp {
+            out.push(sp);
+            return Ok(());
+        }
+        self.nodes[sp.0 as usize] = Node {
             g: 0.0,
             pos: s,
             parent: NO_POLY,
             stamp,
             closed: false,
-            poly: sp.0,
         };
-        self.nodes[start_node] = start;
-        if sp == gp {
-            out.push(sp);
-            return Ok(());
-        }
-        self.open
-            .push(Reverse(((s.distance(g)).to_bits(), start_node as u32)));
+        self.open.push(Reverse((s.distance(g).to_bits(), sp.0)));
         let mut found = false;
-        while let Some(Reverse((fbits, ni))) = self.open.pop() {
-            let ni = ni as usize;
-            let cur = self.nodes[ni];
+        while let Some(Reverse((fbits, p))) = self.open.pop() {
+            let cur = self.nodes[p as usize];
             if cur.closed
                 || f32::from_bits(fbits)
-                    > cur.g + cur.pos.distance(g) * (ni != goal_node) as u8 as f32 + 1e-6
+                    > cur.g + cur.pos.distance(g) * (p != gp.0) as u8 as f32 + 1e-5
             {
                 continue;
             }
-            self.nodes[ni].closed = true;
-            if ni == goal_node {
+            self.nodes[p as usize].closed = true;
+            if p == gp.0 {
                 found = true;
                 break;
             }
-            let p = cur.poly;
             let r = mesh.range(p as usize);
             let n = r.len();
             for k in 0..n {
@@ -303,65 +299,45 @@ impl NavQuery {
                 if q == NO_POLY {
                     continue;
                 }
-                let e = r.start + k;
-                let a = mesh.verts[mesh.indices[e] as usize];
-                let b = mesh.verts[mesh.indices[r.start + (k + 1) % n] as usize];
-                // Theta*: if the anchor sees the portal point directly, cost the straight
-                // line from it; otherwise this polygon's entry point becomes the new anchor.
-                // This keeps costs close to the funnelled length.
-                let pos = toward_goal_on_segment(cur.pos, g, a, b);
-                let cost = cur.g + cur.pos.distance(pos);
-                let node = self.nodes[e];
-                if node.stamp == stamp && (node.closed || node.g <= cost) {
+                let node = self.nodes[q as usize];
+                if node.stamp == stamp && node.closed {
                     continue;
                 }
-                self.nodes[e] = Node {
+                let a = mesh.verts[mesh.indices[r.start + k] as usize];
+                let b = mesh.verts[mesh.indices[r.start + (k + 1) % n] as usize];
+                let pos = toward_goal_on_segment(cur.pos, g, a, b);
+                let mut cost = cur.g + cur.pos.distance(pos);
+                let h = if q == gp.0 {
+                    cost += pos.distance(g);
+                    0.0
+                } else {
+                    pos.distance(g)
+                };
+                if node.stamp == stamp && node.g <= cost {
+                    continue;
+                }
+                self.nodes[q as usize] = Node {
                     g: cost,
                     pos,
-                    parent: ni as u32,
+                    parent: p,
                     stamp,
                     closed: false,
-                    poly: q,
                 };
-                if q == gp.0 {
-                    let total = cost + pos.distance(g);
-                    let gn = self.nodes[goal_node];
-                    if gn.stamp != stamp || total < gn.g {
-                        self.nodes[goal_node] = Node {
-                            g: total,
-                            pos: g,
-                            parent: e as u32,
-                            stamp,
-                            closed: false,
-                            poly: gp.0,
-                        };
-                        self.open.push(Reverse((total.to_bits(), goal_node as u32)));
-                    }
-                } else {
-                    self.open
-                        .push(Reverse(((cost + pos.distance(g)).to_bits(), e as u32)));
-                }
+                self.open.push(Reverse(((cost + h).to_bits(), q)));
             }
         }
         if !found {
             return Err(PathError::Unreachable);
         }
-        let mut ni = self.nodes[goal_node].parent;
-        out.push(gp);
-        // Parent links form a tree (closed states are never re-parented); the bound only
-        // guards against a corrupt mesh.
-        let mut guard = edges + 2;
-        while ni != NO_POLY && ni as usize != start_node && guard > 0 {
+        let mut p = gp.0;
+        // Parent links form a tree; the bound only guards against a corrupt mesh.
+        let mut guard = np + 1;
+        while p != NO_POLY && guard > 0 {
             guard -= 1;
-            let node = self.nodes[ni as usize];
-            // Node `ni` entered `node.poly` from its parent's polygon.
-            let parent = node.parent;
-            let from = self.nodes[parent as usize].poly;
-            out.push(PolyId(from));
-            ni = parent;
+            out.push(PolyId(p));
+            p = self.nodes[p as usize].parent;
         }
         out.reverse();
-        // Consecutive duplicates cannot occur: each node enters a different polygon.
         Ok(())
     }
 
