@@ -14,5 +14,8 @@ done
 $hsi scene gen --kind default -o "$tmp/default.json"
 $hsi sdf bake "$tmp/default.json" --dim 192 -o "$tmp/default.sdf"
 $hsi sdf slice "$tmp/default.sdf" --axis y --at 0.25 --pixels-per-m 70 -o docs/img/default_living_sdf_y0.25.png
+$hsi navmesh bake "$tmp/default.json" -o "$tmp/default.nav"
+$hsi scene plan "$tmp/default.json" --navmesh "$tmp/default.nav" --pixels-per-m 70 \
+  --path=-1.5,0,-1:2,0,1.5 --path=2.2,0,-1.8:-2,0,1.8 -o docs/img/default_living_navmesh.png
 rm -rf "$tmp"
 echo "pictures written to docs/img"

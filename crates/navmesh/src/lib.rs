@@ -40,6 +40,11 @@ pub use query::{NavQuery, Path, PathError, PathMode, RayHit};
 /// stays free of this crate).
 pub use hsi_core::checks::{AgentSpec, WalkGrid};
 
+/// The README's example, compiled and run as a doctest.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctest;
+
 use hsi_core::Scene;
 
 /// World triangles of a scene, in the form [`build_navmesh`] takes.
