@@ -320,6 +320,23 @@ fn generated_room_paths_match_the_grid_baseline() {
         assert_eq!(st.pairs, 1000, "room {i}");
         assert_stats(&format!("room {i}"), &st, &cfg);
         total.pairs += st.pairs;
+        total.found += st.found;
+        total.within_5pct += st.within_5pct;
+        total.unreachable_pairs += st.unreachable_pairs;
+        total.unreachable_reported += st.unreachable_reported;
+        total.samples += st.samples;
+        total.worst_ratio_hi = total.worst_ratio_hi.max(st.worst_ratio_hi);
+        total.worst_ratio_lo = if i == 0 {
+            st.worst_ratio_lo
+        } else {
+            total.worst_ratio_lo.min(st.worst_ratio_lo)
+        };
+        total.min_clearance_m = if i == 0 {
+            st.min_clearance_m
+        } else {
+            total.min_clearance_m.min(st.min_clearance_m)
+        };
+        total.max_height_error_m = total.max_height_error_m.max(st.max_height_error_m);
     }
-    eprintln!("rooms: {} pairs", total.pairs);
+    eprintln!("rooms total: {total:?}");
 }

@@ -46,6 +46,15 @@ impl Path {
     }
 }
 
+/// The search's metric: horizontal travel (on stairs the 3D length would favour the path
+/// that climbs most steeply).
+fn xz_length_m(waypoints: &[Vec3]) -> f32 {
+    waypoints
+        .windows(2)
+        .map(|w| (w[1].x - w[0].x).hypot(w[1].z - w[0].z))
+        .sum()
+}
+
 fn length_m(waypoints: &[Vec3]) -> f32 {
     waypoints.windows(2).map(|w| w[0].distance(w[1])).sum()
 }
@@ -222,7 +231,7 @@ impl NavQuery {
             max_nodes,
             corridor_len,
             &mut waypoints,
-        ) && length_m(&waypoints) < corridor_len
+        ) && xz_length_m(&waypoints) < xz_length_m(&path.waypoints)
         {
             std::mem::swap(&mut path.waypoints, &mut waypoints);
             corridor_along(mesh, sp, &path.waypoints, &mut path.corridor);

@@ -232,9 +232,14 @@ impl Search {
         let [a, b] = mesh.corner_walls[v];
         if a != u32::MAX {
             let (rp, w) = (xz(self.roots[root as usize].p), xz(mesh.verts[v]));
-            let sa = area2(rp, w, xz(mesh.verts[a as usize]));
-            let sb = area2(rp, w, xz(mesh.verts[b as usize]));
-            if (sa > EPS_AREA && sb < -EPS_AREA) || (sa < -EPS_AREA && sb > EPS_AREA) {
+            let (pa, pb) = (xz(mesh.verts[a as usize]), xz(mesh.verts[b as usize]));
+            let (sa, sb) = (area2(rp, w, pa), area2(rp, w, pb));
+            // Nearly collinear walls count as grazing (relative tolerance, 1e-4 rad).
+            let (ta, tb) = (
+                1e-4 * rp.distance(w) * w.distance(pa),
+                1e-4 * rp.distance(w) * w.distance(pb),
+            );
+            if (sa > ta && sb < -tb) || (sa < -ta && sb > tb) {
                 return;
             }
         }
@@ -355,10 +360,11 @@ impl Search {
             let a = mesh.indices[range.start + k];
             let b = mesh.indices[range.start + (k + 1) % n];
             let (pa, pb) = (xz(mesh.verts[a as usize]), xz(mesh.verts[b as usize]));
-            // Polyanya's rule: bend only at a corner that ends the visible interval.
+            // Any visible corner may be a bend (Polyanya only turns at interval ends; that
+            // loses turns where a portal at the corner is collinear with the root).
             if mesh.corner[a as usize]
                 && pa.distance_squared(rp) > 1e-12
-                && (pa.distance_squared(left) < 1e-12 || pa.distance_squared(right) < 1e-12)
+                && in_wedge(rp, right, left, pa)
             {
                 self.push_turn(mesh, a, root, r.g + rp.distance(pa));
             }
