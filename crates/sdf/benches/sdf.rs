@@ -186,6 +186,13 @@ fn main() {
                 .collect(),
         );
         let closest_per_s = near.len() as f64 / q_s;
+        let mut batch_out = Vec::new();
+        let qb_s = median(
+            (0..5)
+                .map(|_| secs(|| bvh.closest_batch(&near, &mut batch_out)))
+                .collect(),
+        );
+        let closest_batch_per_s = near.len() as f64 / qb_s;
         let lookups: Vec<Vec3> = (0..2_000_000)
             .map(|_| c.min + (c.max - c.min) * Vec3::new(rnd(), rnd(), rnd()))
             .collect();
@@ -203,8 +210,12 @@ fn main() {
                 .collect(),
         );
         println!(
-            "  exact closest point        {:8.2} M queries/s/core (near the surface)",
+            "  exact closest point        {:8.2} M queries/s/core (near the surface, one at a time, random order)",
             closest_per_s / 1e6
+        );
+        println!(
+            "  exact closest point        {:8.2} M queries/s/core (same points, closest_batch: Morton order, seeded)",
+            closest_batch_per_s / 1e6
         );
         println!(
             "  trilinear distance         {:8.1} M lookups/s/core (random over the whole grid)",
@@ -246,6 +257,7 @@ fn main() {
             "scene": c.name, "triangles": c.tris.len(), "threads": threads,
             "hsi_bake_256_s": ours_256, "hsi_bake_256_pseudonormal_s": ours_256_pn, "hsi_bake_64_s": ours_64,
             "closest_queries_per_s_per_core": closest_per_s,
+            "closest_batch_queries_per_s_per_core": closest_batch_per_s,
             "trilinear_lookups_per_s_per_core_random": lookups_per_s,
             "trilinear_lookups_per_s_per_core_coherent": coherent_per_s,
             "grid_256_bytes": grid.memory_bytes(), "bvh_bytes": bvh.memory_bytes(),

@@ -351,6 +351,60 @@ impl SceneBvh {
 
     /// The closest surface point within `max_distance_m`, if any.
     pub fn closest_within(&self, p: Vec3, max_distance_m: f32) -> Option<Closest> {
+        self.closest_from(p, max_distance_m, None)
+    }
+
+    /// Closest points of many queries into `out` (same order as `points`). Queries run in
+    /// Morton order, each starting from the previous answer's triangle as an upper bound, so
+    /// nearby queries share cache lines and prune early; the answers are those of
+    /// [`SceneBvh::closest`].
+    pub fn closest_batch(&self, points: &[Vec3], out: &mut Vec<Closest>) {
+        out.clear();
+        if points.is_empty() {
+            return;
+        }
+        let mut lo = Vec3::splat(f32::INFINITY);
+        let mut hi = Vec3::splat(f32::NEG_INFINITY);
+        for p in points.iter().filter(|p| p.is_finite()) {
+            lo = lo.min(*p);
+            hi = hi.max(*p);
+        }
+        let scale = 1023.0 / (hi - lo).max_element().max(1e-6);
+        let spread = |v: u32| -> u64 {
+            let mut x = v as u64 & 0x3ff;
+            x = (x | (x << 16)) & 0x0300_00ff;
+            x = (x | (x << 8)) & 0x0300_f00f;
+            x = (x | (x << 4)) & 0x030c_30c3;
+            (x | (x << 2)) & 0x0924_9249
+        };
+        let mut order: Vec<(u64, u32)> = points
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let c = ((*p - lo) * scale).max(Vec3::ZERO).min(Vec3::splat(1023.0));
+                let code = if p.is_finite() {
+                    spread(c.x as u32) | (spread(c.y as u32) << 1) | (spread(c.z as u32) << 2)
+                } else {
+                    u64::MAX
+                };
+                (code, i as u32)
+            })
+            .collect();
+        order.sort_unstable();
+        let placeholder = self.closest_brute_force(points[0]);
+        out.resize(points.len(), placeholder);
+        let mut seed = None;
+        for &(_, i) in &order {
+            let c = self
+                .closest_from(points[i as usize], f32::INFINITY, seed)
+                .unwrap_or_else(|| self.closest_brute_force(points[i as usize]));
+            seed = Some(c.slot);
+            out[i as usize] = c;
+        }
+    }
+
+    /// The traversal, optionally seeded with a triangle whose distance bounds the answer.
+    fn closest_from(&self, p: Vec3, max_distance_m: f32, seed: Option<u32>) -> Option<Closest> {
         let q = Vec3A::from(p);
         let (qx, qy, qz) = (Vec4::splat(q.x), Vec4::splat(q.y), Vec4::splat(q.z));
         let mut best_d2 = if max_distance_m.is_finite() {
@@ -359,6 +413,15 @@ impl SceneBvh {
             f32::INFINITY
         };
         let mut best: Option<(u32, Vec3A, Feature)> = None;
+        if let Some(slot) = seed {
+            let t = &self.tris[slot as usize];
+            let (c, f) = closest_point(q, t[0], t[1], t[2]);
+            let d2 = (c - q).length_squared();
+            if d2 < best_d2 {
+                best_d2 = d2;
+                best = Some((slot, c, f));
+            }
+        }
         // Entries carry their box distance so a popped node is pruned without recomputing it.
         let mut stack = [(0u32, 0.0f32); STACK];
         let mut top = 1usize;

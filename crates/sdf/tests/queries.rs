@@ -25,6 +25,30 @@ fn closest_point_equals_brute_force_on_a_generated_room() {
 }
 
 #[test]
+fn batched_closest_points_equal_single_queries_and_brute_force() {
+    let room = generate_room(RoomKind::Living, 3).unwrap();
+    let bvh = SceneBvh::build(&room).unwrap();
+    let b = room.world_aabb();
+    let mut rng = Rng(11);
+    let mut points: Vec<Vec3> = (0..5000)
+        .map(|_| rng.in_box(b.min - Vec3::splat(0.3), b.max + Vec3::splat(0.3)))
+        .collect();
+    points.push(Vec3::NAN);
+    let mut out = Vec::new();
+    bvh.closest_batch(&points, &mut out);
+    assert_eq!(out.len(), points.len());
+    for (p, c) in points.iter().zip(&out).take(5000) {
+        let single = bvh.closest(*p);
+        let brute = bvh.closest_brute_force(*p);
+        assert!((c.distance_m - single.distance_m).abs() <= 1e-6, "{p}");
+        assert!((c.distance_m - brute.distance_m).abs() <= 1e-5, "{p}");
+        assert!((c.point.distance(*p) - c.distance_m).abs() <= 1e-5);
+    }
+    bvh.closest_batch(&[], &mut out);
+    assert!(out.is_empty());
+}
+
+#[test]
 fn signs_are_exact_on_closed_meshes() {
     let sphere = icosphere(3);
     let bvh = bvh_of(&sphere);
