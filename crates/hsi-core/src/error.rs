@@ -42,6 +42,10 @@ pub enum HsiError {
     },
     #[error("room generation failed: {0}")]
     Generation(String),
+    #[error("{path}: invalid body model: {reason}")]
+    BodyFile { path: PathBuf, reason: String },
+    #[error("body parameters: {0}")]
+    BodyParams(String),
 }
 
 impl HsiError {

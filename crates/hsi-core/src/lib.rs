@@ -15,6 +15,7 @@
 //! ```
 
 pub mod anchor;
+pub mod body;
 pub mod category;
 pub mod checks;
 pub mod error;
@@ -23,6 +24,7 @@ pub mod io;
 pub mod mesh;
 pub mod procedural;
 pub mod scene;
+pub mod skeleton;
 
 pub use anchor::Anchor;
 pub use category::Category;
