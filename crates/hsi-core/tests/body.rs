@@ -117,3 +117,108 @@ fn bad_parameters_and_files_are_typed_errors() {
     assert!(err.contains("missing"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+mod jacobians {
+    use super::*;
+    use hsi_core::body::{Jacobian, KeypointBasis, pose_column, shape_column};
+    use hsi_core::glam::DVec3;
+
+    /// Parameters as one vector in Jacobian column order.
+    fn unpack(x: &[f64], ns: usize) -> (Vec<f64>, [DVec3; JOINT_COUNT], DVec3) {
+        let mut rot = [DVec3::ZERO; JOINT_COUNT];
+        for (j, r) in rot.iter_mut().enumerate() {
+            let c = pose_column(j);
+            *r = DVec3::new(x[c], x[c + 1], x[c + 2]);
+        }
+        let betas = (0..ns).map(|s| x[shape_column(s)]).collect();
+        (betas, rot, DVec3::new(x[0], x[1], x[2]))
+    }
+
+    fn check(name: &str, jac: &Jacobian, f: &dyn Fn(&[f64]) -> Vec<f64>, x: &[f64]) {
+        // Central differences of the f64 reference forward pass.
+        let h = 1e-5;
+        let mut worst = 0.0f64;
+        for c in 0..jac.cols {
+            let mut xp = x.to_vec();
+            let mut xm = x.to_vec();
+            xp[c] += h;
+            xm[c] -= h;
+            let (a, b) = (f(&xp), f(&xm));
+            let (mut err, mut norm) = (0.0f64, 0.0f64);
+            for r in 0..a.len() {
+                let n = (a[r] - b[r]) / (2.0 * h);
+                err += (jac.get(r, c) as f64 - n).powi(2);
+                norm += n * n;
+            }
+            let rel = err.sqrt() / norm.sqrt().max(1e-3);
+            worst = worst.max(rel);
+            assert!(rel <= 1e-4, "{name}: column {c}: relative error {rel:e}");
+        }
+        eprintln!("{name}: worst column relative error vs central differences {worst:e}");
+    }
+
+    #[test]
+    fn keypoint_joint_and_vertex_jacobians_match_finite_differences() {
+        let m = model();
+        let ns = m.shape_count();
+        let mut s = 12345u64;
+        let x: Vec<f64> = (0..shape_column(ns))
+            .map(|_| {
+                s ^= s << 13;
+                s ^= s >> 7;
+                s ^= s << 17;
+                ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.8
+            })
+            .collect();
+        let (betas, rot, trans) = unpack(&x, ns);
+        let betas32: Vec<f32> = betas.iter().map(|&b| b as f32).collect();
+        let pose = BodyPose {
+            rotations: rot.map(|r| r.as_vec3()),
+            translation: trans.as_vec3(),
+        };
+        let mut shape = BodyShape::default();
+        m.shape(&betas32, &mut shape).unwrap();
+        let mut basis = KeypointBasis::default();
+        m.keypoint_basis(&shape, &mut basis);
+        let mut scratch = BodyOutput::default();
+        let (mut kps, mut jac) = (Vec::new(), Jacobian::default());
+        m.keypoints_with_jacobian(&shape, &basis, &pose, &mut scratch, &mut kps, &mut jac)
+            .unwrap();
+        // The basis path and the f32 forward pass agree with the f64 reference.
+        let (rv, rj, rk) = m.forward_f64(&betas, &rot, trans);
+        let mut full = BodyOutput::default();
+        m.pose(&shape, &pose, &mut full).unwrap();
+        for (i, r) in rk.iter().enumerate() {
+            assert!((kps[i].as_dvec3() - *r).length() < 1e-5, "keypoint {i}");
+            assert!(
+                (full.keypoints[i].as_dvec3() - *r).length() < 1e-5,
+                "keypoint {i}"
+            );
+        }
+        for (a, r) in full.vertices.iter().zip(&rv) {
+            assert!((a.as_dvec3() - *r).length() < 1e-5);
+        }
+        for (a, r) in full.joints.iter().zip(&rj) {
+            assert!((a.as_dvec3() - *r).length() < 1e-5);
+        }
+        let sample = [0usize, 4000, 9000, 13000];
+        let forward = |what: usize, xs: &[f64]| -> Vec<f64> {
+            let (b, r, t) = unpack(xs, ns);
+            let (v, j, k) = m.forward_f64(&b, &r, t);
+            let pts: Vec<DVec3> = match what {
+                0 => k,
+                1 => j.to_vec(),
+                _ => sample.iter().map(|&i| v[i]).collect(),
+            };
+            pts.iter().flat_map(|p| p.to_array()).collect()
+        };
+        check("keypoints", &jac, &|xs| forward(0, xs), &x);
+        m.joint_jacobian(&shape, &pose, &mut scratch, &mut jac)
+            .unwrap();
+        check("joints", &jac, &|xs| forward(1, xs), &x);
+        let idx: Vec<u32> = sample.iter().map(|&i| i as u32).collect();
+        m.vertex_jacobian(&shape, &pose, &idx, &mut scratch, &mut jac)
+            .unwrap();
+        check("vertices", &jac, &|xs| forward(2, xs), &x);
+    }
+}

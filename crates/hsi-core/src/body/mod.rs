@@ -10,7 +10,10 @@
 //! convention; zero = Anny's A-pose), plus a root translation added to the pelvis. Frame:
 //! Y up, metres, +Z forward, +X the body's left.
 
+mod jacobian;
 pub mod safetensors;
+
+pub use jacobian::{Jacobian, KeypointBasis, pose_column, right_jacobian, shape_column};
 
 use crate::error::{HsiError, Result};
 use crate::skeleton::{JOINT_COUNT, JOINT_NAMES, PARENTS};
@@ -23,6 +26,9 @@ pub struct BodyModel {
     template: Vec<Vec3>,
     /// `shape_dirs[k * V + v]`.
     shape_dirs: Vec<Vec3>,
+    /// The same two, flat (`x, y, z` per vertex), for the vectorised blend.
+    template_flat: Vec<f32>,
+    shape_dirs_flat: Vec<f32>,
     joint_template: [Vec3; JOINT_COUNT],
     joint_shape_dirs: Vec<[Vec3; JOINT_COUNT]>,
     pub faces: Vec<[u32; 3]>,
@@ -49,6 +55,7 @@ pub struct BodyShape {
     pub betas: Vec<f32>,
     pub rest_vertices: Vec<Vec3>,
     pub rest_joints: [Vec3; JOINT_COUNT],
+    flat: Vec<f32>,
 }
 
 /// Joint rotations (axis-angle, radians) and the root translation.
@@ -261,6 +268,8 @@ impl BodyModel {
         Ok(BodyModel {
             template,
             shape_dirs: vec3s(&sd),
+            template_flat: t,
+            shape_dirs_flat: sd,
             joint_template,
             joint_shape_dirs,
             faces,
@@ -310,21 +319,29 @@ impl BodyModel {
         let nv = self.vertex_count();
         shape.betas.clear();
         shape.betas.extend_from_slice(betas);
-        shape.rest_vertices.clear();
-        shape.rest_vertices.extend_from_slice(&self.template);
+        shape.flat.clear();
+        shape.flat.extend_from_slice(&self.template_flat);
         shape.rest_joints = self.joint_template;
         for (k, &b) in betas.iter().enumerate() {
             if b == 0.0 {
                 continue;
             }
-            let dirs = &self.shape_dirs[k * nv..(k + 1) * nv];
-            for (v, d) in shape.rest_vertices.iter_mut().zip(dirs) {
-                *v += *d * b;
+            // Flat slices so the compiler vectorises the axpy.
+            let dirs = &self.shape_dirs_flat[k * nv * 3..(k + 1) * nv * 3];
+            for (v, d) in shape.flat.iter_mut().zip(dirs) {
+                *v += d * b;
             }
             for (j, d) in shape.rest_joints.iter_mut().zip(&self.joint_shape_dirs[k]) {
                 *j += *d * b;
             }
         }
+        shape.rest_vertices.clear();
+        shape.rest_vertices.extend(
+            shape
+                .flat
+                .chunks_exact(3)
+                .map(|c| Vec3::new(c[0], c[1], c[2])),
+        );
         Ok(())
     }
 
@@ -398,5 +415,65 @@ impl BodyModel {
             *kp = acc.as_vec3();
         }
         Ok(())
+    }
+
+    /// The whole forward pass in f64, written plainly (shape, FK, LBS, keypoints): the
+    /// reference the f32 path and the analytic Jacobians are tested against. Slow.
+    pub fn forward_f64(
+        &self,
+        betas: &[f64],
+        rotations: &[glam::DVec3; JOINT_COUNT],
+        translation: glam::DVec3,
+    ) -> (
+        Vec<glam::DVec3>,
+        [glam::DVec3; JOINT_COUNT],
+        Vec<glam::DVec3>,
+    ) {
+        use glam::{DAffine3, DMat3, DQuat, DVec3};
+        let nv = self.vertex_count();
+        let mut rest: Vec<DVec3> = self.template.iter().map(|v| v.as_dvec3()).collect();
+        let mut joints: [DVec3; JOINT_COUNT] = self.joint_template.map(|j| j.as_dvec3());
+        for (k, &b) in betas.iter().enumerate().take(self.shape_count()) {
+            for (v, r) in rest.iter_mut().enumerate() {
+                *r += self.shape_dirs[k * nv + v].as_dvec3() * b;
+            }
+            for (j, r) in joints.iter_mut().enumerate() {
+                *r += self.joint_shape_dirs[k][j].as_dvec3() * b;
+            }
+        }
+        let mut world = [DAffine3::IDENTITY; JOINT_COUNT];
+        for i in 0..JOINT_COUNT {
+            let r = DMat3::from_quat(DQuat::from_scaled_axis(rotations[i]));
+            world[i] = match PARENTS[i] {
+                p if p < 0 => DAffine3::from_mat3_translation(r, translation + joints[i]),
+                p => {
+                    world[p as usize]
+                        * DAffine3::from_mat3_translation(r, joints[i] - joints[p as usize])
+                }
+            };
+        }
+        let skin: Vec<DAffine3> = (0..JOINT_COUNT)
+            .map(|i| world[i] * DAffine3::from_translation(-joints[i]))
+            .collect();
+        let verts: Vec<DVec3> = (0..nv)
+            .map(|v| {
+                (self.skin_offsets[v] as usize..self.skin_offsets[v + 1] as usize)
+                    .map(|e| {
+                        skin[self.skin_joints[e] as usize].transform_point3(rest[v])
+                            * self.skin_weights[e] as f64
+                    })
+                    .sum()
+            })
+            .collect();
+        let kps = (0..self.keypoint_count())
+            .map(|k| {
+                (self.keypoint_offsets[k] as usize..self.keypoint_offsets[k + 1] as usize)
+                    .map(|e| {
+                        verts[self.keypoint_vertices[e] as usize] * self.keypoint_weights[e] as f64
+                    })
+                    .sum()
+            })
+            .collect();
+        (verts, world.map(|w| w.translation), kps)
     }
 }
