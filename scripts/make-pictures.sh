@@ -17,5 +17,6 @@ $hsi sdf slice "$tmp/default.sdf" --axis y --at 0.25 --pixels-per-m 70 -o docs/i
 $hsi navmesh bake "$tmp/default.json" -o "$tmp/default.nav"
 $hsi scene plan "$tmp/default.json" --navmesh "$tmp/default.nav" --pixels-per-m 70 \
   --path=-1.5,0,-1:2,0,1.5 --path=2.2,0,-1.8:-2,0,1.8 -o docs/img/default_living_navmesh.png
+$hsi body render --parts --pixels-per-m 150 -o docs/img/body_poses.png
 rm -rf "$tmp"
 echo "pictures written to docs/img"

@@ -1,5 +1,6 @@
 //! `hsi`: the headless command line of hsi.
 
+mod body_cmd;
 mod navmesh_cmd;
 mod plan;
 mod scene_cmd;
@@ -27,6 +28,9 @@ enum Command {
     /// Bake, export and query navigation meshes.
     #[command(subcommand)]
     Navmesh(navmesh_cmd::NavmeshCommand),
+    /// Inspect and draw the body model.
+    #[command(subcommand)]
+    Body(body_cmd::BodyCommand),
 }
 
 fn main() -> ExitCode {
@@ -35,6 +39,7 @@ fn main() -> ExitCode {
         Command::Scene(cmd) => scene_cmd::run(cmd),
         Command::Sdf(cmd) => sdf_cmd::run(cmd),
         Command::Navmesh(cmd) => navmesh_cmd::run(cmd),
+        Command::Body(cmd) => body_cmd::run(cmd),
     };
     match result {
         Ok(code) => code,

@@ -24,11 +24,19 @@ pub struct Overlay {
     pub polygons: Vec<Vec<Vec3>>,
     /// Polylines, drawn thick in orange.
     pub paths: Vec<Vec<Vec3>>,
+    /// Extra triangles with their own colours (linear RGB), depth-tested with the scene.
+    pub triangles: Vec<([Vec3; 3], [f32; 3])>,
 }
 
 /// Renders `scene` to PNG bytes.
 pub fn draw(scene: &Scene, pixels_per_m: f32, view: View, overlay: &Overlay) -> Result<Vec<u8>> {
-    let b = scene.world_aabb();
+    let mut b = scene.world_aabb();
+    for (tri, _) in &overlay.triangles {
+        for p in tri {
+            b.min = b.min.min(*p);
+            b.max = b.max.max(*p);
+        }
+    }
     if b.is_empty() {
         bail!("scene `{}` is empty: nothing to draw", scene.name);
     }
@@ -68,8 +76,11 @@ pub fn draw(scene: &Scene, pixels_per_m: f32, view: View, overlay: &Overlay) -> 
     let mut depth = vec![f32::NEG_INFINITY; (w * h) as usize];
     let mut colour = vec![[245u8, 245, 245]; (w * h) as usize];
     let light = Vec3::new(-0.4, 1.0, 0.3).normalize();
-    for tri in scene.world_triangles() {
-        let p = tri.positions;
+    let scene_tris = scene
+        .world_triangles()
+        .map(|t| (t.positions, t.category.colour(), cut(t.category)));
+    let extra = overlay.triangles.iter().map(|&(p, c)| (p, c, false));
+    for (p, base, is_cut) in scene_tris.chain(extra) {
         let n = (p[1] - p[0]).cross(p[2] - p[0]);
         if n.length_squared() < 1e-14 {
             continue;
@@ -77,10 +88,7 @@ pub fn draw(scene: &Scene, pixels_per_m: f32, view: View, overlay: &Overlay) -> 
         let n = n.normalize();
         let height = (p[0].y + p[1].y + p[2].y) / 3.0 - b.min.y;
         let shade = (0.35 + 0.55 * n.dot(light).abs()) * (0.8 + 0.2 * (height / 1.2).min(1.0));
-        let c = tri
-            .category
-            .colour()
-            .map(|v| ((v * shade).clamp(0.0, 1.0) * 255.0) as u8);
+        let c = base.map(|v| ((v * shade).clamp(0.0, 1.0) * 255.0) as u8);
         let q = p.map(to_px);
         let q2 = q.map(|v| v.truncate());
         let lo_px = q2[0].min(q2[1]).min(q2[2]).floor().max(Vec2::ZERO);
@@ -102,7 +110,7 @@ pub fn draw(scene: &Scene, pixels_per_m: f32, view: View, overlay: &Overlay) -> 
                 if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
                     continue;
                 }
-                if cut(tri.category) && w0 * p[0].y + w1 * p[1].y + w2 * p[2].y > WALL_CUT_M {
+                if is_cut && w0 * p[0].y + w1 * p[1].y + w2 * p[2].y > WALL_CUT_M {
                     continue;
                 }
                 let z = w0 * q[0].z + w1 * q[1].z + w2 * q[2].z;

@@ -213,6 +213,9 @@ fn every_command_has_help() {
         vec!["navmesh", "bake", "--help"],
         vec!["navmesh", "export", "--help"],
         vec!["navmesh", "path", "--help"],
+        vec!["body", "--help"],
+        vec!["body", "info", "--help"],
+        vec!["body", "render", "--help"],
     ] {
         let out = hsi(&args);
         assert!(out.status.success(), "{args:?}");
@@ -588,5 +591,49 @@ fn navmesh_bad_input_gets_one_line_errors() {
     ]);
     assert_eq!(out.status.code(), Some(1));
     assert!(!d.join("n.bin").exists(), "no output is written on error");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn body_info_and_render() {
+    let out = hsi(&["body", "info", "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let info: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(info["vertices"], 13718);
+    assert_eq!(info["joints"].as_array().unwrap().len(), 22);
+    assert_eq!(info["keypoints"].as_array().unwrap().len(), 23);
+    let d = tmp("body");
+    let png = d.join("body.png");
+    let out = hsi(&[
+        "body",
+        "render",
+        "--parts",
+        "--pixels-per-m",
+        "40",
+        "-o",
+        png.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
+    let out = hsi(&[
+        "body",
+        "render",
+        "--betas",
+        "1,x",
+        "-o",
+        png.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let out = hsi(&["body", "info", "--body", "/nonexistent/anny.safetensors"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/anny"));
     std::fs::remove_dir_all(&d).unwrap();
 }

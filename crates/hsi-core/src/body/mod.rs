@@ -11,9 +11,11 @@
 //! Y up, metres, +Z forward, +X the body's left.
 
 mod jacobian;
+mod openpose;
 pub mod safetensors;
 
 pub use jacobian::{Jacobian, KeypointBasis, pose_column, right_jacobian, shape_column};
+pub use openpose::{BODY25_NAMES, body25_from_coco};
 
 use crate::error::{HsiError, Result};
 use crate::skeleton::{JOINT_COUNT, JOINT_NAMES, PARENTS};
