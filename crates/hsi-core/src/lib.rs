@@ -22,6 +22,7 @@ pub mod error;
 pub mod geometry;
 pub mod io;
 pub mod mesh;
+pub mod motion;
 pub mod procedural;
 pub mod scene;
 pub mod skeleton;

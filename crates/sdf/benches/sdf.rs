@@ -10,6 +10,7 @@
 //! baselines.
 #![allow(clippy::unwrap_used)]
 
+use hsi_core::body::{BodyModel, BodyOutput, BodyPose, BodyShape};
 use hsi_core::glam::{Vec3, Vec3A};
 use hsi_core::io::{ImportOptions, load_scene};
 use hsi_core::procedural::{RoomKind, generate_room};
@@ -243,8 +244,53 @@ fn main() {
             "  trilinear distance         {:8.1} M lookups/s/core (body-sized point set, cache-resident)",
             coherent_per_s / 1e6
         );
+        // The workload PROX's penetration term has: the posed body's vertices, in mesh order,
+        // standing at the scene's centre (Anny, 13,718 vertices), distance and gradient.
+        let model = BodyModel::load(&BodyModel::default_path()).unwrap();
+        let mut shape = BodyShape::default();
+        model.shape(&[], &mut shape).unwrap();
+        let mut posed = BodyOutput::default();
+        let pose = BodyPose {
+            translation: Vec3::new(centre.x, c.min.y + 0.95, centre.z),
+            ..BodyPose::default()
+        };
+        model.pose(&shape, &pose, &mut posed).unwrap();
+        let mut vd = vec![0.0f32; posed.vertices.len()];
+        let mut vg = vec![Vec3::ZERO; posed.vertices.len()];
+        let v_s = median(
+            (0..5)
+                .map(|_| {
+                    secs(|| {
+                        for _ in 0..100 {
+                            grid.distances_into(&posed.vertices, &mut vd)
+                        }
+                    })
+                })
+                .collect(),
+        );
+        let vg_s = median(
+            (0..5)
+                .map(|_| {
+                    secs(|| {
+                        for _ in 0..100 {
+                            grid.gradients_into(&posed.vertices, &mut vd, &mut vg)
+                        }
+                    })
+                })
+                .collect(),
+        );
+        let body_per_s = 100.0 * posed.vertices.len() as f64 / v_s;
+        let body_grad_per_s = 100.0 * posed.vertices.len() as f64 / vg_s;
         println!(
-            "  trilinear distance+grad    {:8.1} M lookups/s/core",
+            "  trilinear distance         {:8.1} M lookups/s/core (Anny body vertices, mesh order)",
+            body_per_s / 1e6
+        );
+        println!(
+            "  trilinear distance+grad    {:8.1} M lookups/s/core (Anny body vertices, mesh order)",
+            body_grad_per_s / 1e6
+        );
+        println!(
+            "  trilinear distance+grad    {:8.1} M lookups/s/core (random over the whole grid)",
             lens(g_s, lookups.len()) / 1e6
         );
         println!(
@@ -260,6 +306,8 @@ fn main() {
             "closest_batch_queries_per_s_per_core": closest_batch_per_s,
             "trilinear_lookups_per_s_per_core_random": lookups_per_s,
             "trilinear_lookups_per_s_per_core_coherent": coherent_per_s,
+            "trilinear_lookups_per_s_per_core_body_vertices": body_per_s,
+            "trilinear_grad_lookups_per_s_per_core_body_vertices": body_grad_per_s,
             "grid_256_bytes": grid.memory_bytes(), "bvh_bytes": bvh.memory_bytes(),
             "checksum": acc,
         });
