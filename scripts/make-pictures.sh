@@ -18,5 +18,12 @@ $hsi navmesh bake "$tmp/default.json" -o "$tmp/default.nav"
 $hsi scene plan "$tmp/default.json" --navmesh "$tmp/default.nav" --pixels-per-m 70 \
   --path=-1.5,0,-1:2,0,1.5 --path=2.2,0,-1.8:-2,0,1.8 -o docs/img/default_living_navmesh.png
 $hsi body render --parts --pixels-per-m 150 -o docs/img/body_poses.png
+dm=${HSI_SHARED_DATA:-../shared/data}/motions/deepmimic
+if [ -d "$dm" ]; then
+  $hsi motion sheet "$dm/humanoid3d_walk.txt" --frames 5 -o docs/img/deepmimic_walk_sheet.png
+  $hsi motion sheet "$dm/humanoid3d_getup_faceup.txt" --frames 5 -o docs/img/deepmimic_getup_sheet.png
+else
+  echo "SKIP motion sheets: $dm not found"
+fi
 rm -rf "$tmp"
 echo "pictures written to docs/img"

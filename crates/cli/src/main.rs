@@ -1,6 +1,7 @@
 //! `hsi`: the headless command line of hsi.
 
 mod body_cmd;
+mod motion_cmd;
 mod navmesh_cmd;
 mod plan;
 mod scene_cmd;
@@ -31,6 +32,9 @@ enum Command {
     /// Inspect and draw the body model.
     #[command(subcommand)]
     Body(body_cmd::BodyCommand),
+    /// Import motion clips, inspect them and draw them on the body.
+    #[command(subcommand)]
+    Motion(motion_cmd::MotionCommand),
 }
 
 fn main() -> ExitCode {
@@ -40,6 +44,7 @@ fn main() -> ExitCode {
         Command::Sdf(cmd) => sdf_cmd::run(cmd),
         Command::Navmesh(cmd) => navmesh_cmd::run(cmd),
         Command::Body(cmd) => body_cmd::run(cmd),
+        Command::Motion(cmd) => motion_cmd::run(cmd),
     };
     match result {
         Ok(code) => code,

@@ -216,6 +216,9 @@ fn every_command_has_help() {
         vec!["body", "--help"],
         vec!["body", "info", "--help"],
         vec!["body", "render", "--help"],
+        vec!["motion", "--help"],
+        vec!["motion", "info", "--help"],
+        vec!["motion", "sheet", "--help"],
     ] {
         let out = hsi(&args);
         assert!(out.status.success(), "{args:?}");
@@ -635,5 +638,52 @@ fn body_info_and_render() {
     let out = hsi(&["body", "info", "--body", "/nonexistent/anny.safetensors"]);
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/anny"));
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn motion_info_and_sheet_on_a_deepmimic_clip() {
+    let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/motions/deepmimic/humanoid3d_walk.txt");
+    if !data.exists() {
+        eprintln!("SKIP: {} not found", data.display());
+        return;
+    }
+    let out = hsi(&["motion", "info", data.to_str().unwrap(), "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let info: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(info["clips"][0]["name"], "walk");
+    assert_eq!(info["clips"][0]["frames"], 39);
+    let d = tmp("motion");
+    let png = d.join("walk.png");
+    let out = hsi(&[
+        "motion",
+        "sheet",
+        data.to_str().unwrap(),
+        "--frames",
+        "3",
+        "--pixels-per-m",
+        "40",
+        "-o",
+        png.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // Bad input: not JSON, wrong frame width, unknown format.
+    let junk = d.join("junk.txt");
+    std::fs::write(&junk, "{\"Loop\": \"wrap\", \"Frames\": [[0.03, 1, 2]]}").unwrap();
+    let out = hsi(&["motion", "info", junk.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("junk.txt") && err.contains("frame 0"), "{err}");
+    let out = hsi(&["motion", "info", png.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1));
     std::fs::remove_dir_all(&d).unwrap();
 }

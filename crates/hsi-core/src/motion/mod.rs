@@ -6,7 +6,11 @@
 //! flags and action labels. Importers and retargeting build clips; controllers and the viewer
 //! read them.
 
-use crate::skeleton::{JOINT_COUNT, JOINT_NAMES};
+mod deepmimic;
+
+pub use deepmimic::load_deepmimic;
+
+use crate::skeleton::{JOINT_COUNT, JOINT_NAMES, PARENTS};
 use glam::{Quat, Vec3};
 use serde::{Deserialize, Serialize};
 
@@ -169,6 +173,73 @@ impl MotionClip {
             looping: self.looping,
         }
     }
+}
+
+/// World joint positions of `pose` on a skeleton with rest joints `rest` (rigid FK).
+pub fn joint_positions(rest: &[Vec3; JOINT_COUNT], pose: &Pose) -> [Vec3; JOINT_COUNT] {
+    let mut rot = [Quat::IDENTITY; JOINT_COUNT];
+    let mut pos = [Vec3::ZERO; JOINT_COUNT];
+    for j in 0..JOINT_COUNT {
+        match PARENTS[j] {
+            p if p < 0 => {
+                rot[j] = pose.rotations[j];
+                pos[j] = pose.root_translation + rest[j];
+            }
+            p => {
+                let p = p as usize;
+                rot[j] = rot[p] * pose.rotations[j];
+                pos[j] = pos[p] + rot[p] * (rest[j] - rest[p]);
+            }
+        }
+    }
+    pos
+}
+
+/// Contact flags from joint heights and speeds: a foot or hand is in contact when it is
+/// within 6 cm (ankles: 6 cm above their rest height) of the ground and moving slower than
+/// 0.3 m/s; the pelvis when it is lower than 60 % of its standing height.
+pub fn label_contacts(clip: &mut MotionClip, rest: &[Vec3; JOINT_COUNT], ground_y: f32) {
+    use crate::skeleton::joint_index;
+    let pos: Vec<[Vec3; JOINT_COUNT]> = clip
+        .poses
+        .iter()
+        .map(|p| joint_positions(rest, p))
+        .collect();
+    let n = pos.len();
+    let dt = 1.0 / clip.fps.max(1e-3);
+    let idx = |name: &str| joint_index(name).unwrap_or(0);
+    let joints = [
+        (
+            idx("left_ankle"),
+            contact::LEFT_ANKLE,
+            rest[idx("left_ankle")].y - ground_y,
+        ),
+        (
+            idx("right_ankle"),
+            contact::RIGHT_ANKLE,
+            rest[idx("right_ankle")].y - ground_y,
+        ),
+        (idx("left_wrist"), contact::LEFT_WRIST, 0.05),
+        (idx("right_wrist"), contact::RIGHT_WRIST, 0.05),
+    ];
+    clip.contacts = (0..n)
+        .map(|f| {
+            let (a, b) = (f.saturating_sub(1), (f + 1).min(n - 1));
+            let span = ((b - a) as f32 * dt).max(dt);
+            let mut flags = 0u8;
+            for &(j, flag, base) in &joints {
+                let h = pos[f][j].y - ground_y - base;
+                let speed = (pos[b][j] - pos[a][j]).length() / span;
+                if h < 0.06 && speed < 0.3 {
+                    flags |= flag;
+                }
+            }
+            if pos[f][0].y - ground_y < 0.6 * (rest[0].y - ground_y) {
+                flags |= contact::PELVIS;
+            }
+            flags
+        })
+        .collect();
 }
 
 #[cfg(test)]
