@@ -22,6 +22,7 @@ dm=${HSI_SHARED_DATA:-../shared/data}/motions/deepmimic
 if [ -d "$dm" ]; then
   $hsi motion sheet "$dm/humanoid3d_walk.txt" --frames 5 -o docs/img/deepmimic_walk_sheet.png
   $hsi motion sheet "$dm/humanoid3d_getup_faceup.txt" --frames 5 -o docs/img/deepmimic_getup_sheet.png
+  $hsi motion sheet "$dm/../cmu/113_15.bvh" --frames 6 -o docs/img/cmu_sit_sheet.png
 else
   echo "SKIP motion sheets: $dm not found"
 fi

@@ -84,3 +84,96 @@ fn deepmimic_clips_import_and_retarget() {
         }
     }
 }
+
+#[test]
+fn cmu_bvh_clips_import_and_retarget() {
+    use hsi_core::motion::{CMU_SCALE_M, load_bvh};
+    let Some(data) = shared_data() else { return };
+    let model = BodyModel::load(&BodyModel::default_path()).unwrap();
+    let mut shape = BodyShape::default();
+    model.shape(&[], &mut shape).unwrap();
+    let ground = shape
+        .rest_vertices
+        .iter()
+        .map(|v| v.y)
+        .fold(f32::INFINITY, f32::min);
+    for name in ["113_15", "143_10"] {
+        let clip = load_bvh(
+            &data.join(format!("motions/cmu/{name}.bvh")),
+            &shape.rest_joints,
+            ground,
+            CMU_SCALE_M,
+        )
+        .unwrap();
+        let mut worst_len = 0.0f32;
+        let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+        let mut min_foot = f32::INFINITY;
+        let la = joint_index("left_ankle").unwrap();
+        for p in &clip.poses {
+            let pos = joint_positions(&shape.rest_joints, p);
+            for j in 1..JOINT_COUNT {
+                let par = PARENTS[j] as usize;
+                let rest_len = (shape.rest_joints[j] - shape.rest_joints[par]).length();
+                worst_len = worst_len.max(((pos[j] - pos[par]).length() - rest_len).abs());
+            }
+            lo = lo.min(pos[0].y - ground);
+            hi = hi.max(pos[0].y - ground);
+            min_foot = min_foot.min(pos[la].y - ground);
+        }
+        let first = joint_positions(&shape.rest_joints, &clip.poses[0])[0];
+        let last = joint_positions(&shape.rest_joints, clip.poses.last().unwrap())[0];
+        eprintln!(
+            "{name}: {} frames {:.0} fps, pelvis height {lo:.2}-{hi:.2} m, lowest left ankle {min_foot:.3} m, pelvis moved {:.2} m, bone error {worst_len:.1e} m",
+            clip.frame_count(),
+            clip.fps,
+            (last - first).length()
+        );
+        assert!(worst_len < 1e-3);
+        assert!(clip.fps > 29.0 && clip.fps < 121.0);
+        // Standing pelvis about the rest hip height; the chair clip sits (pelvis lower).
+        assert!(hi > 0.7 && hi < 1.2, "{name}: pelvis up to {hi}");
+        if name == "113_15" {
+            assert!(lo < 0.7 * hi, "{name} never sits: {lo} vs {hi}");
+        }
+        assert!(
+            min_foot > -0.05 && min_foot < 0.2,
+            "{name}: ankle at {min_foot}"
+        );
+    }
+}
+
+#[test]
+fn malformed_bvh_names_the_joint() {
+    use hsi_core::motion::{CMU_SCALE_M, load_bvh};
+    let model = BodyModel::load(&BodyModel::default_path()).unwrap();
+    let mut shape = BodyShape::default();
+    model.shape(&[], &mut shape).unwrap();
+    let dir = std::env::temp_dir().join(format!("hsi-bvh-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cases = [
+        (
+            "channels.bvh",
+            "HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\nJOINT LeftUpLeg\n{\nOFFSET 1 -1 0\nCHANNELS 2 Zrotation Yrotation\n}\n}\nMOTION\nFrames: 1\nFrame Time: 0.033\n0 0 0 0 0 0 0 0\n",
+            "LeftUpLeg",
+        ),
+        (
+            "names.bvh",
+            "HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\nJOINT Thigh\n{\nOFFSET 1 -1 0\nCHANNELS 3 Zrotation Yrotation Xrotation\n}\n}\nMOTION\nFrames: 1\nFrame Time: 0.033\n0 0 0 0 0 0 0 0 0\n",
+            "LeftUpLeg",
+        ),
+        (
+            "count.bvh",
+            "HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n}\nMOTION\nFrames: 2\nFrame Time: 0.033\n0 0 0 0 0 0\n",
+            "2 frames",
+        ),
+    ];
+    for (file, text, needle) in cases {
+        let p = dir.join(file);
+        std::fs::write(&p, text).unwrap();
+        let err = load_bvh(&p, &shape.rest_joints, 0.0, CMU_SCALE_M)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains(file) && err.contains(needle), "{err}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -4,7 +4,7 @@ use anyhow::{Result, bail};
 use clap::Subcommand;
 use hsi_core::body::{BodyModel, BodyOutput, BodyPose, BodyShape};
 use hsi_core::glam::Vec3;
-use hsi_core::motion::{MotionClip, load_deepmimic};
+use hsi_core::motion::{CMU_SCALE_M, MotionClip, load_bvh, load_deepmimic};
 use hsi_core::skeleton::JOINT_NAMES;
 use hsi_core::{Category, ObjectSource, Scene, Transform, TriMesh};
 use serde_json::json;
@@ -14,7 +14,7 @@ use std::sync::Arc;
 
 #[derive(Debug, Subcommand)]
 pub enum MotionCommand {
-    /// Clips, frames, rate, duration and joints of a motion file (DeepMimic .txt today).
+    /// Clips, frames, rate, duration and joints of a motion file (DeepMimic .txt, CMU .bvh).
     Info {
         file: PathBuf,
         #[arg(long)]
@@ -41,8 +41,9 @@ fn load(file: &Path, shape: &BodyShape) -> Result<MotionClip> {
         .fold(f32::INFINITY, f32::min);
     match file.extension().and_then(|e| e.to_str()) {
         Some("txt") | Some("json") => Ok(load_deepmimic(file, &shape.rest_joints, ground)?),
+        Some("bvh") => Ok(load_bvh(file, &shape.rest_joints, ground, CMU_SCALE_M)?),
         _ => bail!(
-            "{}: unsupported motion file (DeepMimic .txt is supported today)",
+            "{}: unsupported motion file (DeepMimic .txt and CMU-style .bvh today)",
             file.display()
         ),
     }

@@ -6,8 +6,10 @@
 //! flags and action labels. Importers and retargeting build clips; controllers and the viewer
 //! read them.
 
+mod bvh;
 mod deepmimic;
 
+pub use bvh::{CMU_NAMES, CMU_SCALE_M, load_bvh};
 pub use deepmimic::load_deepmimic;
 
 use crate::skeleton::{JOINT_COUNT, JOINT_NAMES, PARENTS};
