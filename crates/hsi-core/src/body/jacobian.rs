@@ -21,6 +21,8 @@ pub struct Jacobian {
     pub rows: usize,
     pub cols: usize,
     pub data: Vec<f32>,
+    /// Reused for the joints' shape derivatives, so repeated calls do not allocate.
+    scratch: Vec<Vec3>,
 }
 
 impl Jacobian {
@@ -140,14 +142,17 @@ impl BodyModel {
         basis.da = da.iter().map(|v| v.as_vec3()).collect();
     }
 
-    fn posed(&self, shape: &BodyShape, pose: &BodyPose, out: &mut BodyOutput) -> Posed {
+    /// Derivative data from joint transforms already in `out` (after `skinning` or `pose`);
+    /// `dpos` is a recycled buffer.
+    fn posed(&self, pose: &BodyPose, out: &BodyOutput, mut dpos: Vec<Vec3>) -> Posed {
         let ns = self.shape_count();
-        let _ = self.skinning(shape, pose, out);
+        dpos.clear();
+        dpos.resize(JOINT_COUNT * ns, Vec3::ZERO);
         let mut p = Posed {
             rot: [Mat3::IDENTITY; JOINT_COUNT],
             pos: out.joints,
             omega: [Mat3::IDENTITY; JOINT_COUNT],
-            dpos: vec![Vec3::ZERO; JOINT_COUNT * ns],
+            dpos,
         };
         for j in 0..JOINT_COUNT {
             p.rot[j] = Mat3::from(out.joint_transforms[j].matrix3);
@@ -178,7 +183,8 @@ impl BodyModel {
     ) -> Result<()> {
         self.check(shape, pose)?;
         let (nk, ns) = (self.keypoint_count(), self.shape_count());
-        let posed = self.posed(shape, pose, scratch);
+        let _ = self.skinning(shape, pose, scratch);
+        let posed = self.posed(pose, scratch, std::mem::take(&mut jac.scratch));
         jac.reset(3 * nk, shape_column(ns));
         keypoints.clear();
         let j0 = &shape.rest_joints;
@@ -214,6 +220,7 @@ impl BodyModel {
                 jac.add_block(k, pose_column(m), -skew(r) * posed.omega[m]);
             }
         }
+        jac.scratch = posed.dpos;
         Ok(())
     }
 
@@ -227,7 +234,8 @@ impl BodyModel {
     ) -> Result<()> {
         self.check(shape, pose)?;
         let ns = self.shape_count();
-        let posed = self.posed(shape, pose, out);
+        let _ = self.skinning(shape, pose, out);
+        let posed = self.posed(pose, out, std::mem::take(&mut jac.scratch));
         jac.reset(3 * JOINT_COUNT, shape_column(ns));
         for j in 0..JOINT_COUNT {
             jac.add_block(j, 0, Mat3::IDENTITY);
@@ -246,6 +254,7 @@ impl BodyModel {
                 m = PARENTS[mu];
             }
         }
+        jac.scratch = posed.dpos;
         Ok(())
     }
 
@@ -265,7 +274,8 @@ impl BodyModel {
                 "vertex {v} is past the {nv} vertices"
             )));
         }
-        let posed = self.posed(shape, pose, out);
+        // `pose` already ran the forward kinematics.
+        let posed = self.posed(pose, out, std::mem::take(&mut jac.scratch));
         jac.reset(3 * vertices.len(), shape_column(ns));
         let j0 = &shape.rest_joints;
         for (row, &v) in vertices.iter().enumerate() {
@@ -298,6 +308,7 @@ impl BodyModel {
                 }
             }
         }
+        jac.scratch = posed.dpos;
         Ok(())
     }
 
