@@ -5,11 +5,9 @@ use clap::Subcommand;
 use hsi_core::body::{BodyModel, BodyOutput, BodyPose, BodyShape};
 use hsi_core::glam::Vec3;
 use hsi_core::skeleton::{JOINT_NAMES, joint_index};
-use hsi_core::{Category, ObjectSource, Scene, Transform, TriMesh};
 use serde_json::json;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::Arc;
 
 #[derive(Debug, Subcommand)]
 pub enum BodyCommand {
@@ -127,11 +125,7 @@ pub fn run(cmd: BodyCommand) -> Result<ExitCode> {
             for &p in &m.parts {
                 counts[p as usize] += 1;
             }
-            let min_y = shape
-                .rest_vertices
-                .iter()
-                .map(|v| v.y)
-                .fold(f32::INFINITY, f32::min);
+            let min_y = shape.ground_y();
             let max_y = shape
                 .rest_vertices
                 .iter()
@@ -207,20 +201,10 @@ pub fn run(cmd: BodyCommand) -> Result<ExitCode> {
                     overlay.triangles.push((tri, colour));
                 }
             }
-            let mut scene = Scene::new("body");
-            let floor = TriMesh::cuboid(Vec3::new(-2.4, -0.02, -0.7), Vec3::new(2.4, 0.0, 0.7));
-            scene.add(
-                "floor",
-                Category::Floor,
-                Transform::IDENTITY,
-                Arc::new(floor),
-                Vec::new(),
-                ObjectSource::MeshFile {
-                    path: "floor".into(),
-                    node: None,
-                    unit_scale: 1.0,
-                    z_up: false,
-                },
+            let scene = crate::plan::floor_scene(
+                "body",
+                Vec3::new(-2.4, -0.02, -0.7),
+                Vec3::new(2.4, 0.0, 0.7),
             );
             let png = crate::plan::draw(&scene, pixels_per_m, view, &overlay)?;
             hsi_core::io::write_atomic(&output, &png)?;

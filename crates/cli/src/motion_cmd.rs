@@ -6,11 +6,9 @@ use hsi_core::body::{BodyModel, BodyOutput, BodyPose, BodyShape};
 use hsi_core::glam::Vec3;
 use hsi_core::motion::{CMU_SCALE_M, MotionClip, load_bvh, load_deepmimic};
 use hsi_core::skeleton::JOINT_NAMES;
-use hsi_core::{Category, ObjectSource, Scene, Transform, TriMesh};
 use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::Arc;
 
 #[derive(Debug, Subcommand)]
 pub enum MotionCommand {
@@ -34,11 +32,7 @@ pub enum MotionCommand {
 }
 
 fn load(file: &Path, shape: &BodyShape) -> Result<MotionClip> {
-    let ground = shape
-        .rest_vertices
-        .iter()
-        .map(|v| v.y)
-        .fold(f32::INFINITY, f32::min);
+    let ground = shape.ground_y();
     match file.extension().and_then(|e| e.to_str()) {
         Some("txt") | Some("json") => Ok(load_deepmimic(file, &shape.rest_joints, ground)?),
         Some("bvh") => Ok(load_bvh(file, &shape.rest_joints, ground, CMU_SCALE_M)?),
@@ -118,28 +112,11 @@ pub fn run(cmd: MotionCommand) -> Result<ExitCode> {
                     overlay.triangles.push((tri, [0.86, 0.68, 0.55]));
                 }
             }
-            let ground = shape
-                .rest_vertices
-                .iter()
-                .map(|v| v.y)
-                .fold(f32::INFINITY, f32::min);
-            let floor = TriMesh::cuboid(
+            let ground = shape.ground_y();
+            let scene = crate::plan::floor_scene(
+                "sheet",
                 Vec3::new(lo.x - 0.3, ground - 0.02, lo.z - 0.3),
                 Vec3::new(hi.x + 0.3, ground, hi.z + 0.3),
-            );
-            let mut scene = Scene::new("sheet");
-            scene.add(
-                "floor",
-                Category::Floor,
-                Transform::IDENTITY,
-                Arc::new(floor),
-                Vec::new(),
-                ObjectSource::MeshFile {
-                    path: "floor".into(),
-                    node: None,
-                    unit_scale: 1.0,
-                    z_up: false,
-                },
             );
             let png = crate::plan::draw(&scene, pixels_per_m, crate::plan::View::Iso, &overlay)?;
             hsi_core::io::write_atomic(&output, &png)?;

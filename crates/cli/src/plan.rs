@@ -28,6 +28,26 @@ pub struct Overlay {
     pub triangles: Vec<([Vec3; 3], [f32; 3])>,
 }
 
+/// A scene holding only a floor slab from `min` to `max` (its top at `max.y`), to draw bodies
+/// on.
+pub fn floor_scene(name: &str, min: Vec3, max: Vec3) -> Scene {
+    let mut scene = Scene::new(name);
+    scene.add(
+        "floor",
+        hsi_core::Category::Floor,
+        hsi_core::Transform::IDENTITY,
+        std::sync::Arc::new(hsi_core::TriMesh::cuboid(min, max)),
+        Vec::new(),
+        hsi_core::ObjectSource::MeshFile {
+            path: "floor".into(),
+            node: None,
+            unit_scale: 1.0,
+            z_up: false,
+        },
+    );
+    scene
+}
+
 /// Renders `scene` to PNG bytes.
 pub fn draw(scene: &Scene, pixels_per_m: f32, view: View, overlay: &Overlay) -> Result<Vec<u8>> {
     let mut b = scene.world_aabb();

@@ -60,6 +60,16 @@ pub struct BodyShape {
     flat: Vec<f32>,
 }
 
+impl BodyShape {
+    /// Height of the lowest rest vertex: where the floor is for this body at rest.
+    pub fn ground_y(&self) -> f32 {
+        self.rest_vertices
+            .iter()
+            .map(|v| v.y)
+            .fold(f32::INFINITY, f32::min)
+    }
+}
+
 /// Joint rotations (axis-angle, radians) and the root translation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BodyPose {
