@@ -8,17 +8,19 @@ use hsi_core::motion::{joint_positions, load_deepmimic};
 use hsi_core::skeleton::{JOINT_COUNT, PARENTS, joint_index};
 use hsi_integration_tests::shared_data;
 
-#[test]
-fn deepmimic_clips_import_and_retarget() {
-    let Some(data) = shared_data() else { return };
+/// The shipped body at its mean shape.
+fn rest_body() -> BodyShape {
     let model = BodyModel::load(&BodyModel::default_path()).unwrap();
     let mut shape = BodyShape::default();
     model.shape(&[], &mut shape).unwrap();
-    let ground = shape
-        .rest_vertices
-        .iter()
-        .map(|v| v.y)
-        .fold(f32::INFINITY, f32::min);
+    shape
+}
+
+#[test]
+fn deepmimic_clips_import_and_retarget() {
+    let Some(data) = shared_data() else { return };
+    let shape = rest_body();
+    let ground = shape.ground_y();
     let dir = data.join("motions/deepmimic");
     let mut files: Vec<_> = std::fs::read_dir(&dir)
         .unwrap()
@@ -89,14 +91,8 @@ fn deepmimic_clips_import_and_retarget() {
 fn cmu_bvh_clips_import_and_retarget() {
     use hsi_core::motion::{CMU_SCALE_M, load_bvh};
     let Some(data) = shared_data() else { return };
-    let model = BodyModel::load(&BodyModel::default_path()).unwrap();
-    let mut shape = BodyShape::default();
-    model.shape(&[], &mut shape).unwrap();
-    let ground = shape
-        .rest_vertices
-        .iter()
-        .map(|v| v.y)
-        .fold(f32::INFINITY, f32::min);
+    let shape = rest_body();
+    let ground = shape.ground_y();
     for name in ["113_15", "143_10"] {
         let clip = load_bvh(
             &data.join(format!("motions/cmu/{name}.bvh")),
@@ -145,9 +141,7 @@ fn cmu_bvh_clips_import_and_retarget() {
 #[test]
 fn malformed_bvh_names_the_joint() {
     use hsi_core::motion::{CMU_SCALE_M, load_bvh};
-    let model = BodyModel::load(&BodyModel::default_path()).unwrap();
-    let mut shape = BodyShape::default();
-    model.shape(&[], &mut shape).unwrap();
+    let shape = rest_body();
     let dir = std::env::temp_dir().join(format!("hsi-bvh-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let cases = [
