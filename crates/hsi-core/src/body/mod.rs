@@ -206,11 +206,10 @@ impl BodyModel {
         }
         let uvs: Vec<[f32; 2]> = uv.chunks_exact(2).map(|c| [c[0], c[1]]).collect();
         let face_uvs = tri("face_uvs", uvs.len())?;
+        // Row offsets and weights of a sparse matrix; the column arrays are checked by callers.
         let csr = |off: &str,
-                   col: &str,
                    w: &str,
-                   rows: usize,
-                   cols: usize|
+                   rows: usize|
          -> std::result::Result<(Vec<u32>, Vec<f32>), String> {
             let (o, _) = st.u32(off)?;
             let (ww, _) = st.f32(w)?;
@@ -227,16 +226,9 @@ impl BodyModel {
             if ww.iter().any(|x| !x.is_finite()) {
                 return Err(format!("{w} has non-finite weights"));
             }
-            let _ = (col, cols);
             Ok((o, ww))
         };
-        let (skin_offsets, skin_weights) = csr(
-            "skin_offsets",
-            "skin_joints",
-            "skin_weights",
-            nv,
-            JOINT_COUNT,
-        )?;
+        let (skin_offsets, skin_weights) = csr("skin_offsets", "skin_weights", nv)?;
         let (skin_joints, _) = st.u8("skin_joints")?;
         if skin_joints.len() != skin_weights.len()
             || skin_joints.iter().any(|&j| j as usize >= JOINT_COUNT)
@@ -244,13 +236,8 @@ impl BodyModel {
             return Err("skin_joints does not match skin_weights or names a joint past 21".into());
         }
         let keypoint_names = strings("keypoints")?;
-        let (keypoint_offsets, keypoint_weights) = csr(
-            "keypoint_offsets",
-            "keypoint_vertices",
-            "keypoint_weights",
-            keypoint_names.len(),
-            nv,
-        )?;
+        let (keypoint_offsets, keypoint_weights) =
+            csr("keypoint_offsets", "keypoint_weights", keypoint_names.len())?;
         let (keypoint_vertices, _) = st.u32("keypoint_vertices")?;
         if keypoint_vertices.len() != keypoint_weights.len()
             || keypoint_vertices.iter().any(|&v| v as usize >= nv)
