@@ -4,7 +4,7 @@ use anyhow::{Result, bail};
 use clap::Subcommand;
 use hsi_core::body::{BodyModel, BodyOutput, BodyPose, BodyShape};
 use hsi_core::glam::Vec3;
-use hsi_core::motion::{CMU_SCALE_M, MotionClip, load_bvh, load_deepmimic};
+use hsi_core::motion::{CMU_SCALE_M, MotionClip, load_amp, load_bvh, load_deepmimic, load_gltf};
 use hsi_core::skeleton::JOINT_NAMES;
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -12,35 +12,85 @@ use std::process::ExitCode;
 
 #[derive(Debug, Subcommand)]
 pub enum MotionCommand {
-    /// Clips, frames, rate, duration and joints of a motion file (DeepMimic .txt, CMU .bvh).
+    /// Clips, frames, rate, duration and joints of a motion file (glTF .glb/.gltf, DeepMimic
+    /// .txt, CMU-style .bvh, AMP poselib .npy), as retargeted onto the canonical skeleton.
     Info {
         file: PathBuf,
         #[arg(long)]
         json: bool,
     },
-    /// A contact sheet: frames of the clip retargeted onto the Anny body, side by side.
+    /// A contact sheet: frames of one or more clips retargeted onto the Anny body, a row per
+    /// clip.
     Sheet {
-        file: PathBuf,
+        /// Motion files to take the clips from.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Clips to draw, in rows (comma-separated or repeated; default: the first clip).
+        #[arg(long, value_delimiter = ',')]
+        clip: Vec<String>,
         #[arg(short, long)]
         output: PathBuf,
-        /// Frames to draw, evenly spread over the clip.
+        /// Frames to draw per clip, evenly spread over it.
         #[arg(long, default_value_t = 6)]
         frames: usize,
         #[arg(long, default_value_t = 110.0)]
         pixels_per_m: f32,
     },
+    /// The clip retargeted onto the skinned Anny body as a .glb (plays in Blender).
+    Export {
+        file: PathBuf,
+        /// Clip to export (default: the first clip in the file).
+        #[arg(long)]
+        clip: Option<String>,
+        /// Resample to this rate first (frames per second; default: the clip's own).
+        #[arg(long)]
+        fps: Option<f32>,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
 }
 
-fn load(file: &Path, shape: &BodyShape) -> Result<MotionClip> {
+fn load(file: &Path, shape: &BodyShape) -> Result<Vec<MotionClip>> {
     let ground = shape.ground_y();
+    let rest = &shape.rest_joints;
     match file.extension().and_then(|e| e.to_str()) {
-        Some("txt") | Some("json") => Ok(load_deepmimic(file, &shape.rest_joints, ground)?),
-        Some("bvh") => Ok(load_bvh(file, &shape.rest_joints, ground, CMU_SCALE_M)?),
+        Some("glb") | Some("gltf") => Ok(load_gltf(file, rest, ground, None)?),
+        Some("txt") | Some("json") => Ok(vec![load_deepmimic(file, rest, ground)?]),
+        Some("bvh") => Ok(vec![load_bvh(file, rest, ground, CMU_SCALE_M)?]),
+        Some("npy") => Ok(vec![load_amp(file, rest, ground)?]),
         _ => bail!(
-            "{}: unsupported motion file (DeepMimic .txt and CMU-style .bvh today)",
+            "{}: unsupported motion file (glTF .glb/.gltf, DeepMimic .txt, CMU-style .bvh, AMP .npy)",
             file.display()
         ),
     }
+}
+
+/// `clip` raised so the body stays above the floor (see `BodyModel::lift_clip_above_floor`).
+fn on_floor(model: &BodyModel, shape: &BodyShape, clip: &MotionClip) -> Result<MotionClip> {
+    let mut c = clip.clone();
+    let lift = model.lift_clip_above_floor(shape, &mut c, shape.ground_y())?;
+    if lift > 0.01 {
+        eprintln!(
+            "{}: raised {:.0} mm so the body stays above the floor",
+            c.name,
+            lift * 1e3
+        );
+    }
+    Ok(c)
+}
+
+/// The clip called `name` among `clips`, or a message listing them.
+fn pick<'a>(clips: &'a [MotionClip], name: &str, files: &str) -> Result<&'a MotionClip> {
+    clips.iter().find(|c| c.name == name).ok_or_else(|| {
+        anyhow::anyhow!(
+            "no clip `{name}` in {files}; clips are: {}",
+            clips
+                .iter()
+                .map(|c| c.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    })
 }
 
 pub fn run(cmd: MotionCommand) -> Result<ExitCode> {
@@ -49,67 +99,101 @@ pub fn run(cmd: MotionCommand) -> Result<ExitCode> {
     model.shape(&[], &mut shape)?;
     match cmd {
         MotionCommand::Info { file, json } => {
-            let clip = load(&file, &shape)?;
-            let info = json!({
-                "clips": [{
-                    "name": clip.name, "frames": clip.frame_count(), "fps": clip.fps,
-                    "duration_s": clip.duration_s(), "looping": clip.looping, "labels": clip.labels,
-                }],
-                "joints": JOINT_NAMES,
-            });
+            let clips = load(&file, &shape)?;
             if json {
+                let info = json!({
+                    "file": file,
+                    "clips": clips.iter().map(|c| json!({
+                        "name": c.name, "frames": c.frame_count(), "fps": c.fps,
+                        "duration_s": c.duration_s(), "looping": c.looping, "labels": c.labels,
+                    })).collect::<Vec<_>>(),
+                    "joints": JOINT_NAMES,
+                });
                 println!("{}", serde_json::to_string_pretty(&info)?);
             } else {
                 println!(
-                    "{}: {} frames at {:.1} fps ({:.2} s{}), retargeted onto {} joints",
-                    clip.name,
-                    clip.frame_count(),
-                    clip.fps,
-                    clip.duration_s(),
-                    if clip.looping { ", loops" } else { "" },
-                    JOINT_NAMES.len()
+                    "{}: {} clip{}, retargeted onto {} joints ({})",
+                    file.display(),
+                    clips.len(),
+                    if clips.len() == 1 { "" } else { "s" },
+                    JOINT_NAMES.len(),
+                    JOINT_NAMES.join(" ")
                 );
+                for c in &clips {
+                    println!(
+                        "  {:28} {:5} frames at {:4.1} fps ({:6.2} s){}{}",
+                        c.name,
+                        c.frame_count(),
+                        c.fps,
+                        c.duration_s(),
+                        if c.looping { ", loops" } else { "" },
+                        if c.labels.is_empty() {
+                            String::new()
+                        } else {
+                            format!(", {}", c.labels.join(","))
+                        }
+                    );
+                }
             }
             Ok(ExitCode::SUCCESS)
         }
         MotionCommand::Sheet {
-            file,
+            files,
+            clip,
             output,
             frames,
             pixels_per_m,
         } => {
-            let clip = load(&file, &shape)?;
+            let mut all = Vec::new();
+            for f in &files {
+                all.extend(load(f, &shape)?);
+            }
+            let names = files
+                .iter()
+                .map(|f| f.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ");
+            let rows: Vec<MotionClip> = if clip.is_empty() {
+                all.first().into_iter().cloned().collect()
+            } else {
+                clip.iter()
+                    .map(|n| on_floor(&model, &shape, pick(&all, n, &names)?))
+                    .collect::<Result<_>>()?
+            };
             let frames = frames.clamp(1, 24);
             let mut overlay = crate::plan::Overlay::default();
             let mut out = BodyOutput::default();
-            let spacing = 1.3;
+            let (col_m, row_m) = (1.3, 2.2);
             let mut lo = Vec3::splat(f32::INFINITY);
             let mut hi = Vec3::splat(f32::NEG_INFINITY);
-            for k in 0..frames {
-                let t = if frames == 1 {
-                    0.0
-                } else {
-                    clip.duration_s() * k as f32 / (frames - 1) as f32
-                };
-                let p = clip.sample(t);
-                // Each frame in its own slot along -X, keeping its own height and depth.
-                let offset = Vec3::new(
-                    -(k as f32) * spacing - p.root_translation.x,
-                    0.0,
-                    -p.root_translation.z,
-                );
-                let pose = BodyPose {
-                    rotations: p.rotations.map(|q| q.to_scaled_axis()),
-                    translation: p.root_translation + offset,
-                };
-                model.pose(&shape, &pose, &mut out)?;
-                for f in &model.faces {
-                    let tri = f.map(|i| out.vertices[i as usize]);
-                    for v in tri {
-                        lo = lo.min(v);
-                        hi = hi.max(v);
+            for (r, clip) in rows.iter().enumerate() {
+                for k in 0..frames {
+                    let t = if frames == 1 {
+                        0.0
+                    } else {
+                        clip.duration_s() * k as f32 / (frames - 1) as f32
+                    };
+                    let p = clip.sample(t);
+                    // Each frame in its own slot (columns along -X, rows along +Z), keeping
+                    // its own height.
+                    let offset = Vec3::new(
+                        -(k as f32) * col_m - p.root_translation.x,
+                        0.0,
+                        r as f32 * row_m - p.root_translation.z,
+                    );
+                    let pose = BodyPose {
+                        rotations: p.rotations.map(|q| q.to_scaled_axis()),
+                        translation: p.root_translation + offset,
+                    };
+                    model.pose(&shape, &pose, &mut out)?;
+                    for f in &model.faces {
+                        let tri = f.map(|i| out.vertices[i as usize]);
+                        for v in tri {
+                            lo = lo.min(v);
+                            hi = hi.max(v);
+                        }
+                        overlay.triangles.push((tri, [0.86, 0.68, 0.55]));
                     }
-                    overlay.triangles.push((tri, [0.86, 0.68, 0.55]));
                 }
             }
             let ground = shape.ground_y();
@@ -121,10 +205,43 @@ pub fn run(cmd: MotionCommand) -> Result<ExitCode> {
             let png = crate::plan::draw(&scene, pixels_per_m, crate::plan::View::Iso, &overlay)?;
             hsi_core::io::write_atomic(&output, &png)?;
             eprintln!(
-                "wrote {} ({} frames of {})",
+                "wrote {} ({} frames each of {})",
                 output.display(),
                 frames,
-                clip.name
+                rows.iter()
+                    .map(|c| c.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        MotionCommand::Export {
+            file,
+            clip,
+            fps,
+            output,
+        } => {
+            let clips = load(&file, &shape)?;
+            let chosen = match &clip {
+                Some(name) => pick(&clips, name, &file.display().to_string())?,
+                None => clips
+                    .first()
+                    .ok_or_else(|| anyhow::anyhow!("{}: no clips", file.display()))?,
+            };
+            let chosen = match fps {
+                Some(f) if f.is_finite() && f > 0.0 => chosen.resampled(f),
+                Some(f) => bail!("--fps {f}: must be a positive number"),
+                None => chosen.clone(),
+            };
+            let chosen = on_floor(&model, &shape, &chosen)?;
+            hsi_core::io::export_motion_glb(&model, &shape, &chosen, &output)?;
+            eprintln!(
+                "wrote {}: {} ({} frames at {} fps) on the Anny body, {} joints",
+                output.display(),
+                chosen.name,
+                chosen.frame_count(),
+                chosen.fps,
+                JOINT_NAMES.len()
             );
             Ok(ExitCode::SUCCESS)
         }

@@ -46,6 +46,19 @@ pub enum HsiError {
     BodyFile { path: PathBuf, reason: String },
     #[error("body parameters: {0}")]
     BodyParams(String),
+    #[error("{path}: clip `{clip}`: {reason}")]
+    MotionFile {
+        path: PathBuf,
+        clip: String,
+        reason: String,
+    },
+    #[error("{path}: clip `{clip}`, joint `{joint}`: {reason}")]
+    MotionJoint {
+        path: PathBuf,
+        clip: String,
+        joint: String,
+        reason: String,
+    },
 }
 
 impl HsiError {

@@ -10,6 +10,7 @@
 //! convention; zero = Anny's A-pose), plus a root translation added to the pelvis. Frame:
 //! Y up, metres, +Z forward, +X the body's left.
 
+mod floor;
 mod jacobian;
 mod openpose;
 pub mod safetensors;
@@ -286,6 +287,16 @@ impl BodyModel {
             downsample_indices,
             downsample_map,
         })
+    }
+
+    /// Skinning influences of vertex `v` on the canonical joints: `(joint, weight)`, weights
+    /// summing to one.
+    pub fn skin_influences(&self, v: usize) -> impl Iterator<Item = (usize, f32)> + '_ {
+        let (a, b) = match (self.skin_offsets.get(v), self.skin_offsets.get(v + 1)) {
+            (Some(&a), Some(&b)) => (a as usize, b as usize),
+            _ => (0, 0),
+        };
+        (a..b).map(|e| (self.skin_joints[e] as usize, self.skin_weights[e]))
     }
 
     pub fn vertex_count(&self) -> usize {

@@ -8,10 +8,9 @@ use serde_json::{Value, json};
 use std::collections::BTreeMap;
 use std::path::Path;
 
-const ARRAY_BUFFER: u32 = 34962;
-const ELEMENT_ARRAY_BUFFER: u32 = 34963;
-const FLOAT: u32 = 5126;
-const UNSIGNED_INT: u32 = 5125;
+use super::glb_builder::{
+    ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER, FLOAT, GlbBuilder, UNSIGNED_INT, f32_bytes,
+};
 
 /// Writes `scene` to `path` as `.glb` (atomically).
 pub fn export_glb(scene: &Scene, path: &Path) -> Result<()> {
@@ -20,38 +19,15 @@ pub fn export_glb(scene: &Scene, path: &Path) -> Result<()> {
 
 /// The `.glb` bytes of `scene`.
 pub fn glb_bytes(scene: &Scene) -> Vec<u8> {
-    let mut bin: Vec<u8> = Vec::new();
-    let mut views = Vec::new();
-    let mut accessors = Vec::new();
+    let mut glb = GlbBuilder::default();
     let mut meshes = Vec::new();
     let mut nodes = Vec::new();
     let mut materials = Vec::new();
     let mut material_of: BTreeMap<u8, usize> = BTreeMap::new();
-    let mut push_view = |bin: &mut Vec<u8>, bytes: &[u8], target: u32| -> usize {
-        while !bin.len().is_multiple_of(4) {
-            bin.push(0);
-        }
-        let offset = bin.len();
-        bin.extend_from_slice(bytes);
-        views.push(
-            json!({"buffer": 0, "byteOffset": offset, "byteLength": bytes.len(), "target": target}),
-        );
-        views.len() - 1
-    };
     for o in scene.objects() {
         let m = &o.mesh;
-        let pos: Vec<u8> = m
-            .positions
-            .iter()
-            .flat_map(|p| p.to_array())
-            .flat_map(f32::to_le_bytes)
-            .collect();
-        let nrm: Vec<u8> = m
-            .normals
-            .iter()
-            .flat_map(|p| p.to_array())
-            .flat_map(f32::to_le_bytes)
-            .collect();
+        let pos = f32_bytes(m.positions.iter().flat_map(|p| p.to_array()));
+        let nrm = f32_bytes(m.normals.iter().flat_map(|p| p.to_array()));
         let idx: Vec<u8> = m
             .indices
             .iter()
@@ -59,18 +35,30 @@ pub fn glb_bytes(scene: &Scene) -> Vec<u8> {
             .flat_map(|i| i.to_le_bytes())
             .collect();
         let b = m.aabb();
-        let pv = push_view(&mut bin, &pos, ARRAY_BUFFER);
-        accessors.push(
-            json!({"bufferView": pv, "componentType": FLOAT, "count": m.positions.len(),
-            "type": "VEC3", "min": b.min.to_array(), "max": b.max.to_array()}),
+        let pa = glb.accessor(
+            &pos,
+            Some(ARRAY_BUFFER),
+            FLOAT,
+            m.positions.len(),
+            "VEC3",
+            json!({"min": b.min.to_array(), "max": b.max.to_array()}),
         );
-        let pa = accessors.len() - 1;
-        let nv = push_view(&mut bin, &nrm, ARRAY_BUFFER);
-        accessors.push(json!({"bufferView": nv, "componentType": FLOAT, "count": m.normals.len(), "type": "VEC3"}));
-        let na = accessors.len() - 1;
-        let iv = push_view(&mut bin, &idx, ELEMENT_ARRAY_BUFFER);
-        accessors.push(json!({"bufferView": iv, "componentType": UNSIGNED_INT, "count": m.indices.len() * 3, "type": "SCALAR"}));
-        let ia = accessors.len() - 1;
+        let na = glb.accessor(
+            &nrm,
+            Some(ARRAY_BUFFER),
+            FLOAT,
+            m.normals.len(),
+            "VEC3",
+            json!({}),
+        );
+        let ia = glb.accessor(
+            &idx,
+            Some(ELEMENT_ARRAY_BUFFER),
+            UNSIGNED_INT,
+            m.indices.len() * 3,
+            "SCALAR",
+            json!({}),
+        );
         let material = *material_of.entry(o.category.id()).or_insert_with(|| {
             let [r, g, b] = o.category.colour();
             materials.push(json!({"name": o.category.name(), "pbrMetallicRoughness": {
@@ -96,9 +84,6 @@ pub fn glb_bytes(scene: &Scene) -> Vec<u8> {
             }
         }));
     }
-    while !bin.len().is_multiple_of(4) {
-        bin.push(0);
-    }
     let doc = json!({
         "asset": {"version": "2.0", "generator": concat!("hsi ", env!("CARGO_PKG_VERSION"))},
         "scene": 0,
@@ -106,24 +91,6 @@ pub fn glb_bytes(scene: &Scene) -> Vec<u8> {
         "nodes": nodes,
         "meshes": meshes,
         "materials": materials,
-        "accessors": accessors,
-        "bufferViews": views,
-        "buffers": [{"byteLength": bin.len()}],
     });
-    let mut json_bytes = doc.to_string().into_bytes();
-    while !json_bytes.len().is_multiple_of(4) {
-        json_bytes.push(b' ');
-    }
-    let total = 12 + 8 + json_bytes.len() + 8 + bin.len();
-    let mut out = Vec::with_capacity(total);
-    out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(json_bytes.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&json_bytes);
-    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin);
-    out
+    glb.finish(doc)
 }

@@ -212,7 +212,7 @@ fn read_mesh(mesh: &gltf::Mesh, buffers: &[Vec<u8>]) -> Result<TriMesh, String> 
 
 /// The bytes of every buffer: the GLB's BIN chunk, a base64 `data:` URI, or a file next to the
 /// glTF (percent-encoded names decoded). Images are never loaded; hsi reads geometry only.
-fn load_buffers(
+pub(crate) fn load_buffers(
     doc: &gltf::Document,
     mut blob: Option<Vec<u8>>,
     base: &Path,

@@ -2,13 +2,18 @@
 //! JSON files that override categories and anchors of imported objects. Every writer goes
 //! through [`write_atomic`], so a failure never leaves a half-written file.
 
+mod glb_builder;
 mod glb_export;
 mod gltf_import;
+mod motion_glb;
+pub mod npy;
 mod obj;
 mod scene_file;
 mod sidecar;
 
 pub use glb_export::{export_glb, glb_bytes};
+pub(crate) use gltf_import::load_buffers;
+pub use motion_glb::{GLB_INFLUENCES, export_motion_glb, motion_glb_bytes};
 pub use scene_file::{
     SCENE_FORMAT, SCENE_VERSION, load_scene_json, save_scene_json, scene_from_json, scene_to_json,
 };

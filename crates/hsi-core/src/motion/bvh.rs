@@ -1,15 +1,13 @@
 //! BVH motion capture (CMU-style: Y up, ZYX Euler channels, offsets in the file's units),
 //! retargeted onto the canonical skeleton by name.
 //!
-//! Retargeting keeps each mapped bone's world direction: a source joint's world rotation
-//! (relative to its rest) times a rest alignment `A_j` (the rotation taking the target's rest
-//! bone direction to the source's, both from the rest offsets) is the target's world
-//! rotation. Source joints between mapped ones (CMU's `LHipJoint`, `LowerBack`...) fold into
-//! the next mapped joint. The root path is scaled by the ratio of hip heights.
+//! Retargeting is [`super::retarget`]'s, with the BVH rest (all channels zero) as the source
+//! rest.
 
-use super::{MotionClip, Pose};
+use super::MotionClip;
+use super::retarget::Retargeter;
 use crate::error::{HsiError, Result};
-use crate::skeleton::{JOINT_COUNT, JOINT_NAMES, PARENTS, joint_index};
+use crate::skeleton::{JOINT_COUNT, joint_index};
 use glam::{Quat, Vec3};
 use std::path::Path;
 
@@ -49,9 +47,26 @@ struct Joint {
     channels: Vec<String>,
 }
 
+fn clip_name(path: &Path) -> String {
+    path.file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("clip")
+        .to_string()
+}
+
 fn bad(path: &Path, reason: impl Into<String>) -> HsiError {
-    HsiError::SceneFile {
+    HsiError::MotionFile {
         path: path.to_path_buf(),
+        clip: clip_name(path),
+        reason: reason.into(),
+    }
+}
+
+fn bad_joint(path: &Path, joint: &str, reason: impl Into<String>) -> HsiError {
+    HsiError::MotionJoint {
+        path: path.to_path_buf(),
+        clip: clip_name(path),
+        joint: joint.to_string(),
         reason: reason.into(),
     }
 }
@@ -117,16 +132,14 @@ fn parse(path: &Path, text: &str) -> Result<(Vec<Joint>, f32, Vec<Vec<f32>>)> {
                 let n = tokens
                     .next()
                     .and_then(|s| s.parse::<usize>().ok())
-                    .ok_or_else(|| {
-                        bad(path, format!("joint {}: bad channel count", joints[c].name))
-                    })?;
+                    .ok_or_else(|| bad_joint(path, &joints[c].name, "bad channel count"))?;
                 let root = joints[c].parent.is_none();
                 if (root && n != 6) || (!root && n != 3) {
-                    return Err(bad(
+                    return Err(bad_joint(
                         path,
+                        &joints[c].name,
                         format!(
-                            "joint {}: {n} channels; expected {} (6 for the root, 3 for others)",
-                            joints[c].name,
+                            "{n} channels; expected {} (6 for the root, 3 for others)",
                             if root { 6 } else { 3 }
                         ),
                     ));
@@ -144,9 +157,10 @@ fn parse(path: &Path, text: &str) -> Result<(Vec<Joint>, f32, Vec<Vec<f32>>)> {
                             | "Yrotation"
                             | "Zrotation"
                     ) {
-                        return Err(bad(
+                        return Err(bad_joint(
                             path,
-                            format!("joint {}: unknown channel {ch}", joints[c].name),
+                            &joints[c].name,
+                            format!("unknown channel {ch}"),
                         ));
                     }
                     joints[c].channels.push(ch.to_string());
@@ -209,10 +223,11 @@ pub fn load_bvh(
     for (t, s) in CMU_NAMES {
         let j = joint_index(t).unwrap_or(0);
         src_of[j] = find(s).ok_or_else(|| {
-            bad(
+            bad_joint(
                 path,
+                s,
                 format!(
-                    "no joint `{s}` (for {t}); joints are {}",
+                    "not in the file (needed for {t}); joints are {}",
                     joints
                         .iter()
                         .map(|j| j.name.as_str())
@@ -227,32 +242,15 @@ pub fn load_bvh(
     for (i, j) in joints.iter().enumerate() {
         src_rest[i] = j.parent.map_or(Vec3::ZERO, |p| src_rest[p]) + j.offset * unit_m;
     }
-    // Rest alignment from the canonical bone (joint -> its first child) to the source bone.
-    let mut align = [Quat::IDENTITY; JOINT_COUNT];
-    for j in 0..JOINT_COUNT {
-        let Some(c) = (0..JOINT_COUNT).find(|&c| PARENTS[c] == j as i8) else {
-            continue;
-        };
-        if JOINT_NAMES[j] == "pelvis" {
-            continue;
-        }
-        let dt = (rest[c] - rest[j]).normalize_or_zero();
-        let ds = (src_rest[src_of[c]] - src_rest[src_of[j]]).normalize_or_zero();
-        if dt != Vec3::ZERO && ds != Vec3::ZERO {
-            align[j] = Quat::from_rotation_arc(dt, ds);
-        }
-    }
-    let src_ground = joints
-        .iter()
-        .enumerate()
-        .map(|(i, _)| src_rest[i].y)
-        .fold(f32::INFINITY, f32::min);
-    let src_hip = src_rest[src_of[0]].y - src_ground;
-    let scale = if src_hip > 1e-6 {
-        (rest[0].y - ground_y) / src_hip
-    } else {
-        1.0
-    };
+    let src_ground = src_rest.iter().map(|p| p.y).fold(f32::INFINITY, f32::min);
+    let src_mapped = src_of.map(|s| src_rest[s]);
+    let retarget = Retargeter::new(
+        rest,
+        ground_y,
+        &src_mapped,
+        &[Quat::IDENTITY; JOINT_COUNT],
+        src_rest[src_of[0]].y - src_ground,
+    );
     let mut poses = Vec::with_capacity(rows.len());
     for row in &rows {
         let mut world = vec![Quat::IDENTITY; joints.len()];
@@ -274,27 +272,11 @@ pub fn load_bvh(
             }
             world[i] = j.parent.map_or(local, |p| world[p] * local).normalize();
         }
-        let mut target = [Quat::IDENTITY; JOINT_COUNT];
-        for j in 0..JOINT_COUNT {
-            target[j] = (world[src_of[j]] * align[j]).normalize();
-        }
-        let mut pose = Pose::default();
-        for j in 0..JOINT_COUNT {
-            pose.rotations[j] = match PARENTS[j] {
-                p if p < 0 => target[j],
-                p => (target[p as usize].inverse() * target[j]).normalize(),
-            };
-        }
         // The root channels are measured from the floor.
-        let hips = root * unit_m * scale;
-        pose.root_translation = Vec3::new(hips.x, hips.y + ground_y, hips.z) - rest[0];
+        let pose = retarget.pose(&src_of.map(|s| world[s]), root * unit_m);
         poses.push(pose);
     }
-    let name = path
-        .file_stem()
-        .and_then(|s| s.to_str())
-        .unwrap_or("clip")
-        .to_string();
+    let name = clip_name(path);
     let mut clip = MotionClip {
         labels: Vec::new(),
         name,

@@ -48,8 +48,13 @@ const SOURCE: [(&str, &str, usize, [f32; 3]); 13] = [
 const SOURCE_HIP_HEIGHT_M: f32 = 0.85;
 
 fn bad(path: &Path, reason: impl Into<String>) -> HsiError {
-    HsiError::SceneFile {
+    HsiError::MotionFile {
         path: path.to_path_buf(),
+        clip: path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("clip")
+            .to_string(),
         reason: reason.into(),
     }
 }

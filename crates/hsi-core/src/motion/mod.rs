@@ -8,9 +8,25 @@
 
 mod bvh;
 mod deepmimic;
+mod gltf;
+mod phys;
+mod retarget;
+mod root_motion;
 
 pub use bvh::{CMU_NAMES, CMU_SCALE_M, load_bvh};
 pub use deepmimic::load_deepmimic;
+pub use gltf::{
+    GLTF_NAME_MAPS, MESH2MOTION_RIGIFY_NAMES, MESH2MOTION_UE_NAMES, gltf_animation_names,
+    labels_from_name, load_gltf,
+};
+pub use phys::{
+    AMP_HIP_HEIGHT_M, PHYS_BODY_NAMES, PHYS_CANONICAL, PHYS_PARENTS, PhysClip, PhysMapping,
+    PhysPose, PhysSkeleton, load_amp, load_amp_npy,
+};
+pub use root_motion::{
+    CONTACT_HEIGHT_M, CONTACT_SPEED_M_S, FootSkating, RootMotion, foot_contacts, foot_skating,
+    reconstruct_root_motion,
+};
 
 use crate::skeleton::{JOINT_COUNT, JOINT_NAMES, PARENTS};
 use glam::{Quat, Vec3};
@@ -164,6 +180,14 @@ impl MotionClip {
         }
     }
 
+    /// World joint positions of every frame on rest joints `rest`.
+    pub fn joint_positions(&self, rest: &[Vec3; JOINT_COUNT]) -> Vec<[Vec3; JOINT_COUNT]> {
+        self.poses
+            .iter()
+            .map(|p| joint_positions(rest, p))
+            .collect()
+    }
+
     /// The mirrored clip (see [`Pose::mirrored`]).
     pub fn mirrored(&self) -> MotionClip {
         MotionClip {
@@ -202,11 +226,7 @@ pub fn joint_positions(rest: &[Vec3; JOINT_COUNT], pose: &Pose) -> [Vec3; JOINT_
 /// 0.3 m/s; the pelvis when it is lower than 60 % of its standing height.
 pub fn label_contacts(clip: &mut MotionClip, rest: &[Vec3; JOINT_COUNT], ground_y: f32) {
     use crate::skeleton::joint_index;
-    let pos: Vec<[Vec3; JOINT_COUNT]> = clip
-        .poses
-        .iter()
-        .map(|p| joint_positions(rest, p))
-        .collect();
+    let pos = clip.joint_positions(rest);
     let n = pos.len();
     let dt = 1.0 / clip.fps.max(1e-3);
     let idx = |name: &str| joint_index(name).unwrap_or(0);
