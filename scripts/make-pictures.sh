@@ -23,6 +23,9 @@ if [ -d "$dm" ]; then
   $hsi motion sheet "$dm/humanoid3d_walk.txt" --frames 5 -o docs/img/deepmimic_walk_sheet.png
   $hsi motion sheet "$dm/humanoid3d_getup_faceup.txt" --frames 5 -o docs/img/deepmimic_getup_sheet.png
   $hsi motion sheet "$dm/../cmu/113_15.bvh" --frames 6 -o docs/img/cmu_sit_sheet.png
+  m2m="$dm/../mesh2motion"
+  $hsi motion sheet "$m2m/human-base-animations.glb" "$m2m/human-addon-animations.glb" \
+    --clip Walk_Loop,Jog_Fwd_Loop,Sitting_Enter,Sleeping --frames 6 -o docs/img/mesh2motion_sheet.png
 else
   echo "SKIP motion sheets: $dm not found"
 fi

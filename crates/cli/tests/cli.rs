@@ -219,6 +219,7 @@ fn every_command_has_help() {
         vec!["motion", "--help"],
         vec!["motion", "info", "--help"],
         vec!["motion", "sheet", "--help"],
+        vec!["motion", "export", "--help"],
     ] {
         let out = hsi(&args);
         assert!(out.status.success(), "{args:?}");
@@ -685,5 +686,62 @@ fn motion_info_and_sheet_on_a_deepmimic_clip() {
     assert!(err.contains("junk.txt") && err.contains("frame 0"), "{err}");
     let out = hsi(&["motion", "info", png.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(1));
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn motion_export_writes_a_skinned_glb_of_a_mesh2motion_clip() {
+    let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/motions/mesh2motion/human-base-animations.glb");
+    if !data.exists() {
+        eprintln!("SKIP: {} not found", data.display());
+        return;
+    }
+    let d = tmp("motion-export");
+    let glb = d.join("walk.glb");
+    let out = hsi(&[
+        "motion",
+        "export",
+        data.to_str().unwrap(),
+        "--clip",
+        "Walk_Loop",
+        "--fps",
+        "30",
+        "-o",
+        glb.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let bytes = std::fs::read(&glb).unwrap();
+    assert_eq!(&bytes[..4], b"glTF");
+    // The JSON chunk names the skin, the animation and the 22 joints.
+    let json_len = u32::from_le_bytes([bytes[12], bytes[13], bytes[14], bytes[15]]) as usize;
+    let doc: serde_json::Value = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
+    assert_eq!(doc["skins"][0]["joints"].as_array().unwrap().len(), 22);
+    assert_eq!(doc["animations"][0]["name"], "Walk_Loop");
+    // 1.33 s at 30 fps.
+    let input = doc["animations"][0]["samplers"][0]["input"]
+        .as_u64()
+        .unwrap() as usize;
+    assert_eq!(doc["accessors"][input]["count"], 41);
+    // An unknown clip lists the clips.
+    let out = hsi(&[
+        "motion",
+        "export",
+        data.to_str().unwrap(),
+        "--clip",
+        "Moonwalk",
+        "-o",
+        glb.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("Moonwalk") && err.contains("Walk_Loop"),
+        "{err}"
+    );
     std::fs::remove_dir_all(&d).unwrap();
 }
