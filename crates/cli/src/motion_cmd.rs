@@ -36,6 +36,21 @@ pub enum MotionCommand {
         #[arg(long, default_value_t = 110.0)]
         pixels_per_m: f32,
     },
+    /// Clips retargeted onto the Anny skeleton, saved as a JSON clip library (what the viewer's
+    /// clip-playback controller ships with: `assets/motions/playback.json`).
+    Pack {
+        /// Motion files to take the clips from.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// `NAME=CLIP` pairs (comma-separated): the library name and the source clip.
+        #[arg(long, value_delimiter = ',', required = true)]
+        clip: Vec<String>,
+        /// Resample to this rate (frames per second).
+        #[arg(long, default_value_t = 30.0)]
+        fps: f32,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
     /// The clip retargeted onto the skinned Anny body as a .glb (plays in Blender).
     Export {
         file: PathBuf,
@@ -212,6 +227,44 @@ pub fn run(cmd: MotionCommand) -> Result<ExitCode> {
                     .map(|c| c.name.as_str())
                     .collect::<Vec<_>>()
                     .join(", ")
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        MotionCommand::Pack {
+            files,
+            clip,
+            fps,
+            output,
+        } => {
+            if !(fps.is_finite() && fps > 0.0) {
+                bail!("--fps {fps}: must be a positive number");
+            }
+            let mut all = Vec::new();
+            for f in &files {
+                all.extend(load(f, &shape)?);
+            }
+            let names = files
+                .iter()
+                .map(|f| f.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ");
+            let mut library = Vec::new();
+            for pair in &clip {
+                let (name, source) = pair
+                    .split_once('=')
+                    .ok_or_else(|| anyhow::anyhow!("--clip `{pair}`: expected NAME=CLIP"))?;
+                let mut c = on_floor(&model, &shape, pick(&all, source, &names)?)?.resampled(fps);
+                c.name = name.to_string();
+                library.push(c);
+            }
+            let json = serde_json::to_vec(&library)?;
+            hsi_core::io::write_atomic(&output, &json)?;
+            eprintln!(
+                "wrote {}: {} clips, {} frames, {} KB",
+                output.display(),
+                library.len(),
+                library.iter().map(|c| c.frame_count()).sum::<usize>(),
+                json.len() / 1024
             );
             Ok(ExitCode::SUCCESS)
         }

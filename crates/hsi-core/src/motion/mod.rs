@@ -135,6 +135,7 @@ impl MotionClip {
     }
 
     /// The pose at time `t_s` (clamped, or wrapped when looping), interpolated between frames.
+    /// Root translation is not offset per cycle: past the end of a loop the root starts over.
     pub fn sample(&self, t_s: f32) -> Pose {
         let n = self.poses.len();
         if n == 0 {
@@ -144,7 +145,9 @@ impl MotionClip {
             return self.poses[0];
         }
         let d = self.duration_s();
-        let t = if self.looping {
+        // A loop wraps only outside its span, so `sample(duration)` is the last frame (with
+        // its root travel), not the first.
+        let t = if self.looping && !(0.0..=d).contains(&t_s) {
             t_s.rem_euclid(d)
         } else {
             t_s.clamp(0.0, d)
