@@ -1,0 +1,102 @@
+//! The default scene rendered offscreen (lavapipe in CI): the image is not blank, the
+//! character is drawn where its controller puts it, and the same seed renders the same bytes.
+//! Without any GPU adapter the tests skip, except under CI (`CI` set), where they fail.
+#![allow(clippy::unwrap_used)]
+
+use hsi_viewer::controller::ControlInput;
+use hsi_viewer::render::offscreen::{Gpu, render_world};
+use hsi_viewer::render::{FrameSettings, Renderer, SceneMesh};
+use hsi_viewer::world::{World, default_camera, load_scene};
+
+fn gpu() -> Option<Gpu> {
+    match Gpu::headless() {
+        Ok(g) => {
+            eprintln!("adapter: {} ({})", g.adapter_name, g.backend);
+            Some(g)
+        }
+        Err(e) if std::env::var_os("CI").is_none() => {
+            eprintln!("SKIP: {e}");
+            None
+        }
+        Err(e) => panic!("CI must render offscreen: {e}"),
+    }
+}
+
+const W: u32 = 480;
+const H: u32 = 320;
+
+/// Renders the default scene with `characters` characters after `steps` walking steps.
+fn render(gpu: &Gpu, characters: usize, seed: u64, steps: u32) -> (Vec<u8>, World) {
+    let scene = load_scene(None).unwrap();
+    let camera = default_camera(&scene);
+    let mut world = World::new(scene, characters, seed).unwrap();
+    let walk = ControlInput {
+        move_xz: hsi_core::glam::Vec2::new(0.0, 1.0),
+        ..Default::default()
+    };
+    for _ in 0..steps {
+        world.step(&walk, 1.0 / 30.0);
+    }
+    let mut renderer = Renderer::new(&gpu.device, SceneMesh::from_scene(&world.scene));
+    let (rgba, _) = render_world(
+        gpu,
+        &mut renderer,
+        &mut world,
+        &camera,
+        W,
+        H,
+        &FrameSettings::default(),
+    )
+    .unwrap();
+    (rgba, world)
+}
+
+#[test]
+fn the_default_scene_renders_with_its_character_where_the_controller_says() {
+    let Some(gpu) = gpu() else { return };
+    let (with, world) = render(&gpu, 1, 3, 20);
+    let (without, _) = render(&gpu, 0, 3, 20);
+    assert_eq!(with.len(), (W * H * 4) as usize);
+    // Not blank: many distinct colours, and not all background.
+    let mut colours = std::collections::HashSet::new();
+    for px in with.chunks_exact(4) {
+        colours.insert([px[0] >> 3, px[1] >> 3, px[2] >> 3]);
+    }
+    assert!(colours.len() > 50, "{} distinct colours", colours.len());
+    // The character's pixels: where the two renders differ. Their centre is near the
+    // projected pelvis.
+    let (mut sx, mut sy, mut n) = (0.0f64, 0.0f64, 0u32);
+    for (i, (a, b)) in with
+        .chunks_exact(4)
+        .zip(without.chunks_exact(4))
+        .enumerate()
+    {
+        let d: i32 = (0..3).map(|c| (a[c] as i32 - b[c] as i32).abs()).sum();
+        if d > 30 {
+            sx += (i as u32 % W) as f64;
+            sy += (i as u32 / W) as f64;
+            n += 1;
+        }
+    }
+    assert!(n > 200, "the character covers {n} pixels");
+    let camera = default_camera(&world.scene);
+    let pelvis = world.pelvis(0).unwrap();
+    let (px, py) = camera.project(pelvis, W, H).unwrap();
+    let (cx, cy) = (sx / n as f64, sy / n as f64);
+    eprintln!(
+        "pelvis projects to ({px:.1}, {py:.1}); character pixels centre ({cx:.1}, {cy:.1}), {n} px"
+    );
+    // The body's pixel centre sits near the pelvis (a little above: the torso and head).
+    assert!((cx - px as f64).abs() < 12.0, "x: {cx} vs {px}");
+    assert!((cy - py as f64).abs() < 25.0, "y: {cy} vs {py}");
+}
+
+#[test]
+fn the_same_seed_renders_the_same_image() {
+    let Some(gpu) = gpu() else { return };
+    let (a, _) = render(&gpu, 3, 11, 15);
+    let (b, _) = render(&gpu, 3, 11, 15);
+    assert!(a == b, "two renders with seed 11 differ");
+    let (c, _) = render(&gpu, 3, 12, 15);
+    assert!(a != c, "another seed places the characters elsewhere");
+}
