@@ -11,8 +11,8 @@ use hsi_core::anchor::AnchorKind;
 use hsi_viewer::camera::OrbitCamera;
 use hsi_viewer::controller::{Command, ControlInput};
 use hsi_viewer::render::offscreen::Target;
-use hsi_viewer::render::{CharacterMesh, FrameSettings, Renderer, SceneMesh};
-use hsi_viewer::world::World;
+use hsi_viewer::render::{CharacterMesh, FrameSettings, Overlay, Renderer, SceneMesh};
+use hsi_viewer::world::{BodyColors, Overlays, World};
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
@@ -37,6 +37,10 @@ struct ViewerApp {
     camera: OrbitCamera,
     follow: bool,
     settings: FrameSettings,
+    overlays: Overlays,
+    overlay: Overlay,
+    overlay_notes: Vec<String>,
+    sdf_height_m: f32,
     target: Option<(Target, egui::TextureId)>,
     meshes: Vec<CharacterMesh>,
     adapter: String,
@@ -93,6 +97,10 @@ pub fn run(options: RunOptions) -> Result<()> {
                 camera,
                 follow: false,
                 settings: FrameSettings::default(),
+                overlays: Overlays::default(),
+                overlay: Overlay::default(),
+                overlay_notes: Vec::new(),
+                sdf_height_m: 0.4,
                 target: None,
                 meshes: Vec::new(),
                 adapter,
@@ -263,6 +271,26 @@ impl ViewerApp {
         ui.checkbox(&mut grid, "floor grid (0.5 m)");
         self.settings.grid_m = if grid { 0.5 } else { 0.0 };
         ui.checkbox(&mut self.follow, "camera follows the character (F)");
+        ui.checkbox(&mut self.overlays.navmesh, "navmesh polygons");
+        ui.checkbox(&mut self.overlays.path, "current path and waypoints");
+        ui.checkbox(&mut self.overlays.goals, "goals (sphere and direction)");
+        ui.checkbox(&mut self.overlays.anchors, "anchors (sit, lie, carry)");
+        ui.checkbox(&mut self.overlays.skeleton, "skeletons");
+        let mut slice = self.overlays.sdf_slice_m.is_some();
+        ui.horizontal(|ui| {
+            ui.checkbox(&mut slice, "SDF slice at");
+            ui.add(egui::Slider::new(&mut self.sdf_height_m, 0.02..=2.5).suffix(" m"));
+        });
+        self.overlays.sdf_slice_m = slice.then_some(self.sdf_height_m);
+        ui.horizontal(|ui| {
+            ui.label("bodies:");
+            ui.radio_value(&mut self.overlays.bodies, BodyColors::Skin, "skin");
+            ui.radio_value(&mut self.overlays.bodies, BodyColors::Contact, "contact");
+            ui.radio_value(&mut self.overlays.bodies, BodyColors::Parts, "parts");
+        });
+        for note in &self.overlay_notes {
+            ui.colored_label(egui::Color32::from_rgb(200, 120, 40), note);
+        }
         ui.separator();
         ui.heading("Stats");
         ui.label(format!("adapter: {}", self.adapter));
@@ -306,9 +334,14 @@ impl eframe::App for ViewerApp {
             }
         }
         self.world.step(&input, dt.min(0.1));
-        if let Err(e) = self.world.skin(&mut self.meshes) {
+        if let Err(e) = self
+            .world
+            .skin_colored(&mut self.meshes, self.overlays.bodies)
+        {
             self.error = Some(format!("{e:#}"));
         }
+        self.overlay_notes = self.world.overlay(&self.overlays, &mut self.overlay);
+        self.renderer.set_overlay(&rs.device, &self.overlay);
         if let (true, Some(p)) = (self.follow, self.world.pelvis(self.world.selected)) {
             self.camera.target = Vec3::new(p.x, 0.8, p.z);
         }

@@ -49,6 +49,14 @@ pub trait CharacterController {
     fn action(&self) -> &'static str;
     /// Where it stands (the root projected on the floor).
     fn position(&self) -> Vec3;
+    /// The goal it is heading for, if any: position and facing (for the goal overlay).
+    fn goal(&self) -> Option<(Vec3, Vec3)> {
+        None
+    }
+    /// The path it follows, if it plans one (waypoints, world).
+    fn path(&self) -> &[Vec3] {
+        &[]
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -80,6 +88,8 @@ pub struct ClipPlayback {
     state: State,
     /// Where a sit/lie clip is placed: origin (its height is the surface's) and heading.
     place: (Vec3, f32),
+    /// The commanded goal (for the overlay).
+    goal: Option<(Vec3, Vec3)>,
 }
 
 fn clip_index(name: &str) -> usize {
@@ -133,6 +143,7 @@ impl ClipPlayback {
             gait: clip_index("idle"),
             state: State::Locomotion,
             place: (start, heading_rad),
+            goal: None,
         })
     }
 
@@ -262,6 +273,7 @@ impl CharacterController for ClipPlayback {
                     Vec3::new(seat.x - travel.x, floor, seat.z - travel.z),
                     heading,
                 );
+                self.goal = Some((seat, facing));
                 self.state = State::SitEnter { t: 0.0 };
             }
             Command::LieDown { pelvis, head } => {
@@ -273,9 +285,11 @@ impl CharacterController for ClipPlayback {
                 let want = Vec2::new(head.x - pelvis.x, head.z - pelvis.z);
                 let heading = want.x.atan2(want.y) - clip_dir.x.atan2(clip_dir.y);
                 self.place = (pelvis, heading);
+                self.goal = Some((pelvis, (head - pelvis).normalize_or_zero()));
                 self.state = State::Lying { t: 0.0 };
             }
             Command::Cancel => {
+                self.goal = None;
                 self.state = match self.state {
                     State::Sitting { .. } | State::SitEnter { .. } => State::SitExit { t: 0.0 },
                     _ => State::Locomotion,
@@ -300,6 +314,13 @@ impl CharacterController for ClipPlayback {
     fn position(&self) -> Vec3 {
         let p = self.pelvis(&self.pose());
         Vec3::new(p.x, 0.0, p.z)
+    }
+
+    fn goal(&self) -> Option<(Vec3, Vec3)> {
+        match self.state {
+            State::Locomotion => None,
+            _ => self.goal,
+        }
     }
 }
 

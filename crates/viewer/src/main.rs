@@ -5,10 +5,10 @@ mod app;
 use anyhow::{Context as _, Result, bail};
 use clap::Parser;
 use hsi_viewer::camera::OrbitCamera;
-use hsi_viewer::controller::ControlInput;
-use hsi_viewer::render::offscreen::{Gpu, render_world};
+use hsi_viewer::controller::{Command, ControlInput};
+use hsi_viewer::render::offscreen::{Gpu, View, render_world};
 use hsi_viewer::render::{FrameSettings, Renderer, SceneMesh};
-use hsi_viewer::world::{World, default_camera, load_scene};
+use hsi_viewer::world::{Overlays, World, default_camera, load_scene};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -50,6 +50,13 @@ struct Args {
     /// Print the screenshot's facts as JSON (adapter, timings, pelvis pixel).
     #[arg(long)]
     json: bool,
+    /// Overlays, comma-separated: anchors, navmesh, path, goals, skeleton, sdf:HEIGHT, contact,
+    /// parts.
+    #[arg(long, default_value = "")]
+    overlays: String,
+    /// In screenshot mode, send the first character to sit on the first seat before stepping.
+    #[arg(long)]
+    sit: bool,
     /// Windowed: save a screenshot of the whole window after `--frames` frames, then quit.
     #[arg(long)]
     window_screenshot: Option<PathBuf>,
@@ -84,9 +91,22 @@ fn screenshot(args: &Args, out: &Path, scene_path: Option<&Path>) -> Result<()> 
             ..c
         };
     }
+    let overlays = Overlays::parse(&args.overlays)?;
     let t0 = Instant::now();
     let gpu = Gpu::headless()?;
     let mut world = World::new(scene, args.characters, args.seed)?;
+    if args.sit {
+        let seat = world.scene.objects().iter().find_map(|o| {
+            o.world_anchors().into_iter().find_map(|a| match a {
+                hsi_core::Anchor::Sit { pelvis, facing } => Some((pelvis, facing)),
+                _ => None,
+            })
+        });
+        match (seat, world.characters.first_mut()) {
+            (Some((seat, facing)), Some(c)) => c.controller.command(Command::Sit { seat, facing }),
+            _ => bail!("--sit: the scene has no sit anchor (or no character)"),
+        }
+    }
     let mut renderer = Renderer::new(&gpu.device, SceneMesh::from_scene(&world.scene));
     let setup_s = t0.elapsed().as_secs_f64();
     let input = ControlInput {
@@ -101,15 +121,14 @@ fn screenshot(args: &Args, out: &Path, scene_path: Option<&Path>) -> Result<()> 
         world.step(&input, 1.0 / 30.0);
     }
     let t1 = Instant::now();
-    let (rgba, cpu_s) = render_world(
-        &gpu,
-        &mut renderer,
-        &mut world,
-        &camera,
+    let view = View {
+        camera,
         width,
         height,
-        &FrameSettings::default(),
-    )?;
+        settings: FrameSettings::default(),
+        overlays,
+    };
+    let (rgba, cpu_s) = render_world(&gpu, &mut renderer, &mut world, &view)?;
     let frame_s = t1.elapsed().as_secs_f64();
     let img = image::RgbaImage::from_raw(width, height, rgba)
         .context("the read-back has the wrong size")?;

@@ -3,7 +3,8 @@
 //! offscreen screenshots and tests step exactly what the window steps.
 
 use crate::controller::{CharacterController, ClipPlayback, ControlInput};
-use crate::render::CharacterMesh;
+use crate::render::overlay::distance_colour;
+use crate::render::{CharacterMesh, Overlay};
 use anyhow::{Context as _, Result, anyhow};
 use glam::{Vec2, Vec3};
 use hsi_core::body::{BodyModel, BodyOutput, BodyPose, BodyShape};
@@ -59,6 +60,30 @@ pub struct Character {
     body: BodyOutput,
 }
 
+/// How bodies are coloured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum BodyColors {
+    #[default]
+    Skin,
+    /// Per-vertex distance to the scene (red within 2 cm): a contact heatmap.
+    Contact,
+    /// Per-vertex body part (the segmentation POSA's features use).
+    Parts,
+}
+
+/// What the overlay shows.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Overlays {
+    pub anchors: bool,
+    pub navmesh: bool,
+    pub path: bool,
+    pub goals: bool,
+    pub skeleton: bool,
+    /// The SDF slice plane at this height, metres.
+    pub sdf_slice_m: Option<f32>,
+    pub bodies: BodyColors,
+}
+
 pub struct World {
     pub scene: Scene,
     pub model: BodyModel,
@@ -70,6 +95,40 @@ pub struct World {
     pub controller_s: f64,
     pub skinning_s: f64,
     library: Vec<MotionClip>,
+    /// Baked on first use for the current scene (or the error that stopped it).
+    navmesh: Option<Result<hsi_navmesh::NavMesh, String>>,
+    sdf: Option<Result<hsi_sdf::SdfGrid, String>>,
+}
+
+impl Overlays {
+    /// Parses a comma list: `anchors`, `navmesh`, `path`, `goals`, `skeleton`, `sdf:HEIGHT`,
+    /// `contact`, `parts`.
+    pub fn parse(text: &str) -> Result<Overlays> {
+        let mut o = Overlays::default();
+        for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+            match item {
+                "anchors" => o.anchors = true,
+                "navmesh" => o.navmesh = true,
+                "path" => o.path = true,
+                "goals" => o.goals = true,
+                "skeleton" => o.skeleton = true,
+                "contact" => o.bodies = BodyColors::Contact,
+                "parts" => o.bodies = BodyColors::Parts,
+                s if s.starts_with("sdf:") => {
+                    let h: f32 = s[4..]
+                        .parse()
+                        .map_err(|_| anyhow!("overlay `{s}`: expected sdf:HEIGHT in metres"))?;
+                    o.sdf_slice_m = Some(h);
+                }
+                other => {
+                    return Err(anyhow!(
+                        "unknown overlay `{other}` (anchors, navmesh, path, goals, skeleton, sdf:HEIGHT, contact, parts)"
+                    ));
+                }
+            }
+        }
+        Ok(o)
+    }
 }
 
 impl World {
@@ -95,6 +154,8 @@ impl World {
             controller_s: 0.0,
             skinning_s: 0.0,
             library,
+            navmesh: None,
+            sdf: None,
         };
         world.spawn(count)?;
         Ok(world)
@@ -103,6 +164,8 @@ impl World {
     /// Replaces the scene, keeping the number of characters.
     pub fn set_scene(&mut self, scene: Scene) -> Result<()> {
         self.scene = scene;
+        self.navmesh = None;
+        self.sdf = None;
         let n = self.characters.len();
         self.characters.clear();
         self.spawn(n)
@@ -143,8 +206,21 @@ impl World {
 
     /// Poses every body and writes the meshes into `out` (one per character).
     pub fn skin(&mut self, out: &mut Vec<CharacterMesh>) -> Result<()> {
+        self.skin_colored(out, BodyColors::Skin)
+    }
+
+    /// [`World::skin`] with per-vertex colours.
+    pub fn skin_colored(&mut self, out: &mut Vec<CharacterMesh>, colors: BodyColors) -> Result<()> {
+        if colors == BodyColors::Contact {
+            // A failed bake leaves the bodies skin-coloured; the overlay notes say why.
+            let _ = self.sdf();
+        }
         let t = Instant::now();
         out.resize_with(self.characters.len(), CharacterMesh::default);
+        let sdf = match &self.sdf {
+            Some(Ok(g)) => Some(g),
+            _ => None,
+        };
         for (c, mesh) in self.characters.iter_mut().zip(out.iter_mut()) {
             let p = c.controller.pose();
             let pose = BodyPose {
@@ -152,16 +228,229 @@ impl World {
                 translation: p.root_translation,
             };
             self.model.pose(&self.shape, &pose, &mut c.body)?;
-            mesh.update(&self.model, &c.body, c.color);
+            let skin = c.color;
+            let parts = &self.model.parts;
+            match (colors, sdf) {
+                (BodyColors::Contact, Some(g)) => mesh.update(&self.model, &c.body, &|_, p| {
+                    let d = g.distance(p).abs();
+                    let t = ((d - 0.02) / 0.13).clamp(0.0, 1.0);
+                    [
+                        0.9 + (skin[0] - 0.9) * t,
+                        0.1 + (skin[1] - 0.1) * t,
+                        0.1 + (skin[2] - 0.1) * t,
+                    ]
+                }),
+                (BodyColors::Parts, _) => mesh.update(&self.model, &c.body, &|i, _| {
+                    part_colour(parts.get(i).copied().unwrap_or(0))
+                }),
+                _ => mesh.update(&self.model, &c.body, &|_, _| skin),
+            }
         }
         self.skinning_s = t.elapsed().as_secs_f64();
         Ok(())
+    }
+
+    /// The scene's navmesh, baked on first use (default agent).
+    pub fn navmesh(&mut self) -> Result<&hsi_navmesh::NavMesh, String> {
+        if self.navmesh.is_none() {
+            let tris = hsi_navmesh::scene_triangles(&self.scene);
+            self.navmesh = Some(
+                hsi_navmesh::build_navmesh(&tris, &hsi_navmesh::NavConfig::default())
+                    .map(|(m, _)| m)
+                    .map_err(|e| format!("navmesh: {e}")),
+            );
+        }
+        match &self.navmesh {
+            Some(Ok(m)) => Ok(m),
+            Some(Err(e)) => Err(e.clone()),
+            None => Err("navmesh: not baked".into()),
+        }
+    }
+
+    /// The scene's signed distance field, baked on first use (96 nodes on the longest axis).
+    pub fn sdf(&mut self) -> Result<&hsi_sdf::SdfGrid, String> {
+        if self.sdf.is_none() {
+            let b = self.scene.world_aabb();
+            let ext = (b.max - b.min).max(Vec3::splat(0.1));
+            let voxel = ext.max_element() / 95.0;
+            let dims = (ext / voxel).ceil().as_uvec3().max(glam::UVec3::splat(2));
+            let config = hsi_sdf::BakeConfig {
+                dims: [
+                    dims.x as usize + 4,
+                    dims.y as usize + 4,
+                    dims.z as usize + 4,
+                ],
+                labels: false,
+                ..Default::default()
+            };
+            self.sdf = Some(
+                hsi_sdf::bake(&self.scene, &config, &|_| {})
+                    .map(|(g, _)| g)
+                    .map_err(|e| format!("SDF: {e}")),
+            );
+        }
+        match &self.sdf {
+            Some(Ok(g)) => Ok(g),
+            Some(Err(e)) => Err(e.clone()),
+            None => Err("SDF: not baked".into()),
+        }
+    }
+
+    /// Builds this frame's overlay; returns messages for what could not be shown.
+    pub fn overlay(&mut self, o: &Overlays, out: &mut Overlay) -> Vec<String> {
+        out.clear();
+        let mut notes = Vec::new();
+        if o.anchors {
+            for obj in self.scene.objects() {
+                for a in obj.world_anchors() {
+                    match a {
+                        hsi_core::Anchor::Sit { pelvis, facing } => {
+                            out.circle(pelvis + Vec3::Y * 0.01, 0.08, [0.85, 0.1, 0.1], false);
+                            out.arrow(
+                                pelvis + Vec3::Y * 0.01,
+                                facing * 0.25,
+                                [0.85, 0.1, 0.1],
+                                false,
+                            );
+                        }
+                        hsi_core::Anchor::Lie { pelvis, head } => {
+                            out.line(
+                                pelvis + Vec3::Y * 0.02,
+                                head + Vec3::Y * 0.02,
+                                [0.2, 0.3, 0.9],
+                                false,
+                            );
+                            out.circle(head + Vec3::Y * 0.02, 0.1, [0.2, 0.3, 0.9], false);
+                        }
+                        hsi_core::Anchor::Grab { center, size_m, .. } => {
+                            out.wire_box(
+                                center - size_m * 0.5,
+                                center + size_m * 0.5,
+                                [0.9, 0.75, 0.1],
+                                false,
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        if o.navmesh {
+            match self.navmesh() {
+                Ok(m) => {
+                    let verts = m.vertices().to_vec();
+                    let polys: Vec<Vec<u32>> = (0..m.poly_count())
+                        .map(|p| m.poly_indices(hsi_navmesh::PolyId(p as u32)).to_vec())
+                        .collect();
+                    for idx in polys {
+                        for k in 0..idx.len() {
+                            let a = verts[idx[k] as usize] + Vec3::Y * 0.02;
+                            let b = verts[idx[(k + 1) % idx.len()] as usize] + Vec3::Y * 0.02;
+                            out.line(a, b, [0.1, 0.65, 0.55], false);
+                        }
+                    }
+                }
+                Err(e) => notes.push(e),
+            }
+        }
+        for c in &self.characters {
+            if let (true, Some((p, facing))) = (o.goals, c.controller.goal()) {
+                out.sphere(p, 0.1, [0.95, 0.55, 0.05], true);
+                out.arrow(p, facing * 0.35, [0.95, 0.55, 0.05], true);
+            }
+            if o.path {
+                let path = c.controller.path();
+                for w in path.windows(2) {
+                    out.line(
+                        w[0] + Vec3::Y * 0.03,
+                        w[1] + Vec3::Y * 0.03,
+                        [0.95, 0.45, 0.0],
+                        true,
+                    );
+                }
+                for p in path {
+                    out.circle(*p + Vec3::Y * 0.03, 0.05, [0.95, 0.45, 0.0], true);
+                }
+            }
+            if o.skeleton {
+                let j = &c.body.joints;
+                for (k, &parent) in hsi_core::skeleton::PARENTS.iter().enumerate() {
+                    if parent >= 0 {
+                        out.line(j[parent as usize], j[k], [0.1, 0.8, 0.2], true);
+                    }
+                }
+            }
+        }
+        if o.path
+            && self
+                .characters
+                .iter()
+                .all(|c| c.controller.path().is_empty())
+        {
+            notes.push(format!(
+                "path: none ({} plans no path)",
+                self.characters
+                    .first()
+                    .map_or("the controller", |c| c.controller.name())
+            ));
+        }
+        if let Some(h) = o.sdf_slice_m {
+            let b = self.scene.world_aabb();
+            match self.sdf() {
+                Ok(g) => {
+                    let step = 0.05;
+                    let (nx, nz) = (
+                        ((b.max.x - b.min.x) / step).ceil() as usize,
+                        ((b.max.z - b.min.z) / step).ceil() as usize,
+                    );
+                    let mut slice = Overlay::default();
+                    for i in 0..nx {
+                        for k in 0..nz {
+                            let p = |di: usize, dk: usize| {
+                                Vec3::new(
+                                    b.min.x + (i + di) as f32 * step,
+                                    h,
+                                    b.min.z + (k + dk) as f32 * step,
+                                )
+                            };
+                            let corners = [p(0, 0), p(0, 1), p(1, 1), p(1, 0)];
+                            let colors = corners.map(|c| {
+                                let d = g.distance(c);
+                                if d.abs() < 0.012 {
+                                    [0.1, 0.1, 0.1]
+                                } else {
+                                    distance_colour(d)
+                                }
+                            });
+                            slice.quad(corners, colors);
+                        }
+                    }
+                    out.triangles.extend(slice.triangles);
+                }
+                Err(e) => notes.push(e),
+            }
+        }
+        notes
     }
 
     /// World pelvis of character `k` as last skinned.
     pub fn pelvis(&self, k: usize) -> Option<Vec3> {
         self.characters.get(k).map(|c| c.body.joints[0])
     }
+}
+
+/// A distinct colour per body part.
+fn part_colour(part: u8) -> [f32; 3] {
+    const P: [[f32; 3]; 8] = [
+        [0.89, 0.35, 0.30],
+        [0.30, 0.60, 0.85],
+        [0.40, 0.75, 0.40],
+        [0.95, 0.75, 0.25],
+        [0.65, 0.45, 0.80],
+        [0.30, 0.80, 0.80],
+        [0.90, 0.55, 0.70],
+        [0.60, 0.60, 0.60],
+    ];
+    P[part as usize % P.len()]
 }
 
 /// Up to `count` floor spots at least 0.45 m (horizontally) from every object box but the
@@ -226,4 +515,43 @@ pub fn free_spots(scene: &Scene, count: usize, seed: u64) -> Vec<(Vec3, f32)> {
         out.push((centre * Vec3::new(1.0, 0.0, 1.0), 0.0));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn overlay_lists_parse_and_reject_unknown_names() {
+        let o = Overlays::parse("anchors, navmesh,sdf:0.4,contact").unwrap();
+        assert!(o.anchors && o.navmesh && !o.skeleton);
+        assert_eq!(o.sdf_slice_m, Some(0.4));
+        assert_eq!(o.bodies, BodyColors::Contact);
+        assert_eq!(Overlays::parse("").unwrap(), Overlays::default());
+        for bad in ["nav", "sdf:high", "anchors,x"] {
+            assert!(Overlays::parse(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn free_spots_keep_clear_of_furniture_and_apart() {
+        let scene = load_scene(None).unwrap();
+        let spots = free_spots(&scene, 8, 5);
+        assert_eq!(spots.len(), 8);
+        for (i, (p, _)) in spots.iter().enumerate() {
+            for (q, _) in &spots[i + 1..] {
+                assert!((*p - *q).length() > 0.69);
+            }
+            for o in scene
+                .objects()
+                .iter()
+                .filter(|o| o.category != Category::Floor)
+            {
+                let b = o.world_aabb();
+                let inside = p.x > b.min.x && p.x < b.max.x && p.z > b.min.z && p.z < b.max.z;
+                assert!(!inside || b.min.y > 1.9, "{p} inside {}", o.name);
+            }
+        }
+        assert_eq!(free_spots(&scene, 8, 5), spots, "same seed, same spots");
+    }
 }

@@ -4,9 +4,9 @@
 #![allow(clippy::unwrap_used)]
 
 use hsi_viewer::controller::ControlInput;
-use hsi_viewer::render::offscreen::{Gpu, render_world};
+use hsi_viewer::render::offscreen::{Gpu, View, render_world};
 use hsi_viewer::render::{FrameSettings, Renderer, SceneMesh};
-use hsi_viewer::world::{World, default_camera, load_scene};
+use hsi_viewer::world::{Overlays, World, default_camera, load_scene};
 
 fn gpu() -> Option<Gpu> {
     match Gpu::headless() {
@@ -25,6 +25,16 @@ fn gpu() -> Option<Gpu> {
 const W: u32 = 480;
 const H: u32 = 320;
 
+fn view(camera: hsi_viewer::camera::OrbitCamera, overlays: Overlays) -> View {
+    View {
+        camera,
+        width: W,
+        height: H,
+        settings: FrameSettings::default(),
+        overlays,
+    }
+}
+
 /// Renders the default scene with `characters` characters after `steps` walking steps.
 fn render(gpu: &Gpu, characters: usize, seed: u64, steps: u32) -> (Vec<u8>, World) {
     let scene = load_scene(None).unwrap();
@@ -42,10 +52,7 @@ fn render(gpu: &Gpu, characters: usize, seed: u64, steps: u32) -> (Vec<u8>, Worl
         gpu,
         &mut renderer,
         &mut world,
-        &camera,
-        W,
-        H,
-        &FrameSettings::default(),
+        &view(camera, Overlays::default()),
     )
     .unwrap();
     (rgba, world)
@@ -99,4 +106,39 @@ fn the_same_seed_renders_the_same_image() {
     assert!(a == b, "two renders with seed 11 differ");
     let (c, _) = render(&gpu, 3, 12, 15);
     assert!(a != c, "another seed places the characters elsewhere");
+}
+
+#[test]
+fn overlays_draw_over_the_scene() {
+    let Some(gpu) = gpu() else { return };
+    let scene = load_scene(None).unwrap();
+    let camera = default_camera(&scene);
+    let mut world = World::new(scene, 1, 2).unwrap();
+    let mut renderer = Renderer::new(&gpu.device, SceneMesh::from_scene(&world.scene));
+    let mut draw = |o: &Overlays| {
+        render_world(&gpu, &mut renderer, &mut world, &view(camera, *o))
+            .unwrap()
+            .0
+    };
+    let plain = draw(&Overlays::default());
+    let all = Overlays::parse("anchors,navmesh,goals,skeleton,contact").unwrap();
+    let with = draw(&all);
+    let changed = plain
+        .chunks_exact(4)
+        .zip(with.chunks_exact(4))
+        .filter(|(a, b)| a != b)
+        .count();
+    eprintln!("overlays change {changed} pixels");
+    assert!(changed > 500, "overlays changed only {changed} pixels");
+    // The SDF slice covers most of the floor.
+    let slice = draw(&Overlays::parse("sdf:0.3").unwrap());
+    let covered = plain
+        .chunks_exact(4)
+        .zip(slice.chunks_exact(4))
+        .filter(|(a, b)| a != b)
+        .count();
+    assert!(
+        covered > (W * H / 6) as usize,
+        "the slice changed {covered} pixels"
+    );
 }

@@ -94,8 +94,14 @@ pub struct CharacterMesh {
 }
 
 impl CharacterMesh {
-    /// Fills `self` from a posed body (allocates only when the topology changes).
-    pub fn update(&mut self, model: &BodyModel, body: &BodyOutput, color: [f32; 3]) {
+    /// Fills `self` from a posed body (allocates only when the topology changes); `color`
+    /// gives each vertex's colour from its index and position.
+    pub fn update(
+        &mut self,
+        model: &BodyModel,
+        body: &BodyOutput,
+        color: &dyn Fn(usize, Vec3) -> [f32; 3],
+    ) {
         if self.indices.len() != model.faces.len() * 3 {
             self.indices = model.faces.iter().flatten().copied().collect();
         }
@@ -110,15 +116,16 @@ impl CharacterMesh {
             normals[b] += n;
             normals[c] += n;
         }
-        for (v, (p, n)) in self
+        for (i, (v, (p, n))) in self
             .vertices
             .iter_mut()
             .zip(body.vertices.iter().zip(&normals))
+            .enumerate()
         {
             *v = Vertex {
                 position: p.to_array(),
                 normal: n.normalize_or_zero().to_array(),
-                color,
+                color: color(i, *p),
             };
         }
     }

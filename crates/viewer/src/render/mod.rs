@@ -4,8 +4,10 @@
 
 mod mesh;
 pub mod offscreen;
+pub mod overlay;
 
 pub use mesh::{CharacterMesh, SceneMesh, Vertex};
+pub use overlay::Overlay;
 
 use crate::camera::OrbitCamera;
 use eframe::wgpu;
@@ -50,6 +52,10 @@ impl Default for FrameSettings {
 pub struct Renderer {
     main: wgpu::RenderPipeline,
     shadow: wgpu::RenderPipeline,
+    lines: wgpu::RenderPipeline,
+    lines_on_top: wgpu::RenderPipeline,
+    /// Overlay buffers (lines, on-top lines, triangles) and their vertex counts.
+    overlay: [Option<(wgpu::Buffer, u32)>; 3],
     bind_group: wgpu::BindGroup,
     /// The shadow pass binds only the uniform (it writes the shadow map).
     shadow_bind_group: wgpu::BindGroup,
@@ -232,10 +238,51 @@ impl Renderer {
             multiview_mask: None,
             cache: None,
         });
+        let line_pipeline = |label: &str, compare: wgpu::CompareFunction| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(label),
+                layout: Some(&pipeline_layout),
+                vertex: wgpu::VertexState {
+                    module: &shader,
+                    entry_point: Some("vs_main"),
+                    compilation_options: Default::default(),
+                    buffers: &[Some(wgpu::VertexBufferLayout {
+                        array_stride: std::mem::size_of::<Vertex>() as u64,
+                        step_mode: wgpu::VertexStepMode::Vertex,
+                        attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3],
+                    })],
+                },
+                primitive: wgpu::PrimitiveState {
+                    topology: wgpu::PrimitiveTopology::LineList,
+                    ..Default::default()
+                },
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: DEPTH_FORMAT,
+                    depth_write_enabled: Some(false),
+                    depth_compare: Some(compare),
+                    stencil: wgpu::StencilState::default(),
+                    bias: wgpu::DepthBiasState::default(),
+                }),
+                multisample: wgpu::MultisampleState::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &shader,
+                    entry_point: Some("fs_main"),
+                    compilation_options: Default::default(),
+                    targets: &[Some(COLOR_FORMAT.into())],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let lines = line_pipeline("hsi overlay lines", wgpu::CompareFunction::LessEqual);
+        let lines_on_top = line_pipeline("hsi overlay lines on top", wgpu::CompareFunction::Always);
         let scene_vb = Self::scene_buffer(device, &scene);
         Renderer {
             main,
             shadow,
+            lines,
+            lines_on_top,
+            overlay: [None, None, None],
             bind_group,
             shadow_bind_group,
             uniform,
@@ -316,6 +363,26 @@ impl Renderer {
             }
         }
         self.char_count = characters.len() as u32;
+    }
+
+    /// Uploads this frame's overlay (empty parts draw nothing).
+    pub fn set_overlay(&mut self, device: &wgpu::Device, overlay: &Overlay) {
+        for (slot, data) in
+            self.overlay
+                .iter_mut()
+                .zip([&overlay.lines, &overlay.on_top, &overlay.triangles])
+        {
+            *slot = (!data.is_empty()).then(|| {
+                (
+                    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                        label: Some("hsi overlay"),
+                        contents: bytemuck::cast_slice(data),
+                        usage: wgpu::BufferUsages::VERTEX,
+                    }),
+                    data.len() as u32,
+                )
+            });
+        }
     }
 
     /// The light's clip-from-world: orthographic over the scene's box.
@@ -406,6 +473,17 @@ impl Renderer {
         pass.set_pipeline(&self.main);
         pass.set_bind_group(0, &self.bind_group, &[]);
         self.draw_meshes(&mut pass, &ranges);
+        if let Some((vb, n)) = &self.overlay[2] {
+            pass.set_vertex_buffer(0, vb.slice(..));
+            pass.draw(0..*n, 0..1);
+        }
+        for (pipeline, slot) in [(&self.lines, 0), (&self.lines_on_top, 1)] {
+            if let Some((vb, n)) = &self.overlay[slot] {
+                pass.set_pipeline(pipeline);
+                pass.set_vertex_buffer(0, vb.slice(..));
+                pass.draw(0..*n, 0..1);
+            }
+        }
     }
 
     fn draw_meshes(&self, pass: &mut wgpu::RenderPass<'_>, ranges: &[std::ops::Range<u32>]) {

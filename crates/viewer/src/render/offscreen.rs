@@ -167,21 +167,40 @@ impl Target {
     }
 }
 
-/// Renders `world` as it stands (skinned now) from `camera` into RGBA8 rows, returning the
-/// pixels and the CPU time spent recording (seconds).
+/// What one offscreen frame looks at.
+#[derive(Debug, Clone, Copy)]
+pub struct View {
+    pub camera: crate::camera::OrbitCamera,
+    pub width: u32,
+    pub height: u32,
+    pub settings: super::FrameSettings,
+    pub overlays: crate::world::Overlays,
+}
+
+/// Renders `world` as it stands (skinned now) into RGBA8 rows, returning the pixels and the
+/// CPU time spent skinning and recording (seconds).
 pub fn render_world(
     gpu: &Gpu,
     renderer: &mut super::Renderer,
     world: &mut crate::world::World,
-    camera: &crate::camera::OrbitCamera,
-    width: u32,
-    height: u32,
-    settings: &super::FrameSettings,
+    view: &View,
 ) -> Result<(Vec<u8>, f64)> {
+    let (camera, width, height, settings, overlays) = (
+        &view.camera,
+        view.width,
+        view.height,
+        &view.settings,
+        &view.overlays,
+    );
     let t = std::time::Instant::now();
     let mut meshes = Vec::new();
-    world.skin(&mut meshes)?;
+    world.skin_colored(&mut meshes, overlays.bodies)?;
     renderer.set_characters(&gpu.device, &gpu.queue, &meshes);
+    let mut overlay = super::Overlay::default();
+    for note in world.overlay(overlays, &mut overlay) {
+        eprintln!("overlay: {note}");
+    }
+    renderer.set_overlay(&gpu.device, &overlay);
     let target = Target::new(&gpu.device, width, height);
     let mut encoder = gpu.device.create_command_encoder(&Default::default());
     renderer.record(

@@ -63,6 +63,10 @@ fn shadow_factor(world: vec3<f32>, n_dot_l: f32) -> f32 {
 
 @fragment
 fn fs_main(v: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    // Overlays (lines, the SDF slice) carry no normal: unlit.
+    if (dot(v.normal, v.normal) < 0.25) {
+        return vec4<f32>(v.color, 1.0);
+    }
     var n = normalize(v.normal);
     if (!front) {
         n = -n;
