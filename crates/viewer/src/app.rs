@@ -255,7 +255,11 @@ impl ViewerApp {
         });
         if let Some(c) = self.world.characters.get(self.world.selected) {
             ui.label(format!("controller: {}", c.controller.name()));
-            ui.label(format!("action: {}", c.controller.action()));
+            ui.label(format!(
+                "action: {} · {:.2} m/s",
+                c.controller.action(),
+                c.controller.speed_m_s()
+            ));
             let p = c.controller.position();
             ui.label(format!("position: ({:.2}, {:.2}) m", p.x, p.z));
         }

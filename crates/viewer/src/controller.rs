@@ -49,6 +49,8 @@ pub trait CharacterController {
     fn action(&self) -> &'static str;
     /// Where it stands (the root projected on the floor).
     fn position(&self) -> Vec3;
+    /// Current horizontal speed.
+    fn speed_m_s(&self) -> f32;
     /// The goal it is heading for, if any: position and facing (for the goal overlay).
     fn goal(&self) -> Option<(Vec3, Vec3)> {
         None
@@ -314,6 +316,10 @@ impl CharacterController for ClipPlayback {
     fn position(&self) -> Vec3 {
         let p = self.pelvis(&self.pose());
         Vec3::new(p.x, 0.0, p.z)
+    }
+
+    fn speed_m_s(&self) -> f32 {
+        self.speed_m_s
     }
 
     fn goal(&self) -> Option<(Vec3, Vec3)> {
