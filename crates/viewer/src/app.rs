@@ -345,7 +345,8 @@ impl eframe::App for ViewerApp {
             self.error = Some(format!("{e:#}"));
         }
         self.overlay_notes = self.world.overlay(&self.overlays, &mut self.overlay);
-        self.renderer.set_overlay(&rs.device, &self.overlay);
+        self.renderer
+            .set_overlay(&rs.device, &rs.queue, &self.overlay);
         if let (true, Some(p)) = (self.follow, self.world.pelvis(self.world.selected)) {
             self.camera.target = Vec3::new(p.x, 0.8, p.z);
         }

@@ -4,7 +4,7 @@
 
 use crate::controller::{CharacterController, ClipPlayback, ControlInput};
 use crate::render::overlay::distance_colour;
-use crate::render::{CharacterMesh, Overlay};
+use crate::render::{CharacterMesh, Overlay, Vertex};
 use anyhow::{Context as _, Result, anyhow};
 use glam::{Vec2, Vec3};
 use hsi_core::body::{BodyModel, BodyOutput, BodyPose, BodyShape};
@@ -98,6 +98,9 @@ pub struct World {
     /// Baked on first use for the current scene (or the error that stopped it).
     navmesh: Option<Result<hsi_navmesh::NavMesh, String>>,
     sdf: Option<Result<hsi_sdf::SdfGrid, String>>,
+    /// Overlay geometry that only changes with the scene (or the slice height).
+    navmesh_lines: Option<Result<Vec<Vertex>, String>>,
+    slice: Option<(f32, Result<Vec<Vertex>, String>)>,
 }
 
 impl Overlays {
@@ -156,6 +159,8 @@ impl World {
             library,
             navmesh: None,
             sdf: None,
+            navmesh_lines: None,
+            slice: None,
         };
         world.spawn(count)?;
         Ok(world)
@@ -166,6 +171,8 @@ impl World {
         self.scene = scene;
         self.navmesh = None;
         self.sdf = None;
+        self.navmesh_lines = None;
+        self.slice = None;
         let n = self.characters.len();
         self.characters.clear();
         self.spawn(n)
@@ -335,21 +342,27 @@ impl World {
             }
         }
         if o.navmesh {
-            match self.navmesh() {
-                Ok(m) => {
-                    let verts = m.vertices().to_vec();
-                    let polys: Vec<Vec<u32>> = (0..m.poly_count())
-                        .map(|p| m.poly_indices(hsi_navmesh::PolyId(p as u32)).to_vec())
-                        .collect();
-                    for idx in polys {
+            if self.navmesh_lines.is_none() {
+                // The navmesh's outlines, built once per scene.
+                let lines = self.navmesh().map(|m| {
+                    let mut lines = Overlay::default();
+                    let verts = m.vertices();
+                    for p in 0..m.poly_count() {
+                        let idx = m.poly_indices(hsi_navmesh::PolyId(p as u32));
                         for k in 0..idx.len() {
                             let a = verts[idx[k] as usize] + Vec3::Y * 0.02;
                             let b = verts[idx[(k + 1) % idx.len()] as usize] + Vec3::Y * 0.02;
-                            out.line(a, b, [0.1, 0.65, 0.55], false);
+                            lines.line(a, b, [0.1, 0.65, 0.55], false);
                         }
                     }
-                }
-                Err(e) => notes.push(e),
+                    lines.lines
+                });
+                self.navmesh_lines = Some(lines);
+            }
+            match &self.navmesh_lines {
+                Some(Ok(lines)) => out.lines.extend_from_slice(lines),
+                Some(Err(e)) => notes.push(e.clone()),
+                None => {}
             }
         }
         for c in &self.characters {
@@ -394,39 +407,15 @@ impl World {
             ));
         }
         if let Some(h) = o.sdf_slice_m {
-            let b = self.scene.world_aabb();
-            match self.sdf() {
-                Ok(g) => {
-                    let step = 0.05;
-                    let (nx, nz) = (
-                        ((b.max.x - b.min.x) / step).ceil() as usize,
-                        ((b.max.z - b.min.z) / step).ceil() as usize,
-                    );
-                    let mut slice = Overlay::default();
-                    for i in 0..nx {
-                        for k in 0..nz {
-                            let p = |di: usize, dk: usize| {
-                                Vec3::new(
-                                    b.min.x + (i + di) as f32 * step,
-                                    h,
-                                    b.min.z + (k + dk) as f32 * step,
-                                )
-                            };
-                            let corners = [p(0, 0), p(0, 1), p(1, 1), p(1, 0)];
-                            let colors = corners.map(|c| {
-                                let d = g.distance(c);
-                                if d.abs() < 0.012 {
-                                    [0.1, 0.1, 0.1]
-                                } else {
-                                    distance_colour(d)
-                                }
-                            });
-                            slice.quad(corners, colors);
-                        }
-                    }
-                    out.triangles.extend(slice.triangles);
-                }
-                Err(e) => notes.push(e),
+            if self.slice.as_ref().is_none_or(|(at, _)| *at != h) {
+                let b = self.scene.world_aabb();
+                let slice = self.sdf().map(|g| sdf_slice(g, b.min, b.max, h));
+                self.slice = Some((h, slice));
+            }
+            match &self.slice {
+                Some((_, Ok(tris))) => out.triangles.extend_from_slice(tris),
+                Some((_, Err(e))) => notes.push(e.clone()),
+                None => {}
             }
         }
         notes
@@ -436,6 +425,38 @@ impl World {
     pub fn pelvis(&self, k: usize) -> Option<Vec3> {
         self.characters.get(k).map(|c| c.body.joints[0])
     }
+}
+
+/// The SDF at height `h` over the box `lo..hi` as unlit 5 cm quads (zero level dark).
+fn sdf_slice(g: &hsi_sdf::SdfGrid, lo: Vec3, hi: Vec3, h: f32) -> Vec<Vertex> {
+    let step = 0.05;
+    let (nx, nz) = (
+        ((hi.x - lo.x) / step).ceil() as usize,
+        ((hi.z - lo.z) / step).ceil() as usize,
+    );
+    let mut slice = Overlay::default();
+    for i in 0..nx {
+        for k in 0..nz {
+            let p = |di: usize, dk: usize| {
+                Vec3::new(
+                    lo.x + (i + di) as f32 * step,
+                    h,
+                    lo.z + (k + dk) as f32 * step,
+                )
+            };
+            let corners = [p(0, 0), p(0, 1), p(1, 1), p(1, 0)];
+            let colors = corners.map(|c| {
+                let d = g.distance(c);
+                if d.abs() < 0.012 {
+                    [0.1, 0.1, 0.1]
+                } else {
+                    distance_colour(d)
+                }
+            });
+            slice.quad(corners, colors);
+        }
+    }
+    slice.triangles
 }
 
 /// A distinct colour per body part.

@@ -91,6 +91,8 @@ impl SceneMesh {
 pub struct CharacterMesh {
     pub vertices: Vec<Vertex>,
     pub indices: Vec<u32>,
+    /// Scratch for the per-frame normals (kept so skinning allocates nothing per frame).
+    normals: Vec<Vec3>,
 }
 
 impl CharacterMesh {
@@ -107,7 +109,9 @@ impl CharacterMesh {
         }
         let nv = body.vertices.len();
         self.vertices.resize(nv, Vertex::default());
-        let mut normals = vec![Vec3::ZERO; nv];
+        let normals = &mut self.normals;
+        normals.clear();
+        normals.resize(nv, Vec3::ZERO);
         for f in &model.faces {
             let [a, b, c] = f.map(|i| i as usize);
             let (pa, pb, pc) = (body.vertices[a], body.vertices[b], body.vertices[c]);
@@ -119,7 +123,7 @@ impl CharacterMesh {
         for (i, (v, (p, n))) in self
             .vertices
             .iter_mut()
-            .zip(body.vertices.iter().zip(&normals))
+            .zip(body.vertices.iter().zip(normals.iter()))
             .enumerate()
         {
             *v = Vertex {

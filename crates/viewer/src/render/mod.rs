@@ -185,66 +185,21 @@ impl Renderer {
                 bind_group_layouts: &[Some(&shadow_layout)],
                 ..Default::default()
             });
-        let vertex_layout = wgpu::VertexBufferLayout {
-            array_stride: std::mem::size_of::<Vertex>() as u64,
-            step_mode: wgpu::VertexStepMode::Vertex,
-            attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3],
-        };
-        let depth = |bias: wgpu::DepthBiasState| wgpu::DepthStencilState {
-            format: DEPTH_FORMAT,
-            depth_write_enabled: Some(true),
-            depth_compare: Some(wgpu::CompareFunction::Less),
-            stencil: wgpu::StencilState::default(),
-            bias,
-        };
-        let main = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("hsi scene"),
-            layout: Some(&pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &shader,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[Some(vertex_layout.clone())],
-            },
-            primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: Some(depth(wgpu::DepthBiasState::default())),
-            multisample: wgpu::MultisampleState::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &shader,
-                entry_point: Some("fs_main"),
-                compilation_options: Default::default(),
-                targets: &[Some(COLOR_FORMAT.into())],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
-        let shadow = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("hsi shadow"),
-            layout: Some(&shadow_pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &shader,
-                entry_point: Some("vs_shadow"),
-                compilation_options: Default::default(),
-                buffers: &[Some(vertex_layout)],
-            },
-            primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: Some(depth(wgpu::DepthBiasState {
-                constant: 2,
-                slope_scale: 2.0,
-                clamp: 0.0,
-            })),
-            multisample: wgpu::MultisampleState::default(),
-            fragment: None,
-            multiview_mask: None,
-            cache: None,
-        });
-        let line_pipeline = |label: &str, compare: wgpu::CompareFunction| {
+        // Every pipeline reads the same vertices from the same shader; they differ in
+        // layout, entry points, topology and depth state.
+        let pipeline = |label: &str,
+                        layout: &wgpu::PipelineLayout,
+                        vs: &str,
+                        fs: Option<&str>,
+                        topology: wgpu::PrimitiveTopology,
+                        depth: wgpu::DepthStencilState| {
+            let targets = [Some(wgpu::ColorTargetState::from(COLOR_FORMAT))];
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
-                layout: Some(&pipeline_layout),
+                layout: Some(layout),
                 vertex: wgpu::VertexState {
                     module: &shader,
-                    entry_point: Some("vs_main"),
+                    entry_point: Some(vs),
                     compilation_options: Default::default(),
                     buffers: &[Some(wgpu::VertexBufferLayout {
                         array_stride: std::mem::size_of::<Vertex>() as u64,
@@ -253,29 +208,68 @@ impl Renderer {
                     })],
                 },
                 primitive: wgpu::PrimitiveState {
-                    topology: wgpu::PrimitiveTopology::LineList,
+                    topology,
                     ..Default::default()
                 },
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: DEPTH_FORMAT,
-                    depth_write_enabled: Some(false),
-                    depth_compare: Some(compare),
-                    stencil: wgpu::StencilState::default(),
-                    bias: wgpu::DepthBiasState::default(),
-                }),
+                depth_stencil: Some(depth),
                 multisample: wgpu::MultisampleState::default(),
-                fragment: Some(wgpu::FragmentState {
+                fragment: fs.map(|entry| wgpu::FragmentState {
                     module: &shader,
-                    entry_point: Some("fs_main"),
+                    entry_point: Some(entry),
                     compilation_options: Default::default(),
-                    targets: &[Some(COLOR_FORMAT.into())],
+                    targets: &targets,
                 }),
                 multiview_mask: None,
                 cache: None,
             })
         };
-        let lines = line_pipeline("hsi overlay lines", wgpu::CompareFunction::LessEqual);
-        let lines_on_top = line_pipeline("hsi overlay lines on top", wgpu::CompareFunction::Always);
+        let depth = |write: bool, compare: wgpu::CompareFunction, bias: wgpu::DepthBiasState| {
+            wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(write),
+                depth_compare: Some(compare),
+                stencil: wgpu::StencilState::default(),
+                bias,
+            }
+        };
+        use wgpu::{CompareFunction as Cmp, PrimitiveTopology as Topo};
+        let main = pipeline(
+            "hsi scene",
+            &pipeline_layout,
+            "vs_main",
+            Some("fs_main"),
+            Topo::TriangleList,
+            depth(true, Cmp::Less, Default::default()),
+        );
+        let shadow_bias = wgpu::DepthBiasState {
+            constant: 2,
+            slope_scale: 2.0,
+            clamp: 0.0,
+        };
+        let shadow = pipeline(
+            "hsi shadow",
+            &shadow_pipeline_layout,
+            "vs_shadow",
+            None,
+            Topo::TriangleList,
+            depth(true, Cmp::Less, shadow_bias),
+        );
+        let lines = pipeline(
+            "hsi overlay lines",
+            &pipeline_layout,
+            "vs_main",
+            Some("fs_main"),
+            Topo::LineList,
+            depth(false, Cmp::LessEqual, Default::default()),
+        );
+        let lines_on_top = pipeline(
+            "hsi overlay lines on top",
+            &pipeline_layout,
+            "vs_main",
+            Some("fs_main"),
+            Topo::LineList,
+            depth(false, Cmp::Always, Default::default()),
+        );
         let scene_vb = Self::scene_buffer(device, &scene);
         Renderer {
             main,
@@ -365,23 +359,33 @@ impl Renderer {
         self.char_count = characters.len() as u32;
     }
 
-    /// Uploads this frame's overlay (empty parts draw nothing).
-    pub fn set_overlay(&mut self, device: &wgpu::Device, overlay: &Overlay) {
+    /// Uploads this frame's overlay (empty parts draw nothing). Buffers are kept and grow
+    /// only when an overlay outgrows them.
+    pub fn set_overlay(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, overlay: &Overlay) {
         for (slot, data) in
             self.overlay
                 .iter_mut()
                 .zip([&overlay.lines, &overlay.on_top, &overlay.triangles])
         {
-            *slot = (!data.is_empty()).then(|| {
-                (
-                    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                        label: Some("hsi overlay"),
-                        contents: bytemuck::cast_slice(data),
-                        usage: wgpu::BufferUsages::VERTEX,
-                    }),
-                    data.len() as u32,
-                )
-            });
+            let bytes: &[u8] = bytemuck::cast_slice(data);
+            let fits = slot
+                .as_ref()
+                .is_some_and(|(b, _)| b.size() >= bytes.len() as u64);
+            if !fits && !bytes.is_empty() {
+                let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("hsi overlay"),
+                    size: (bytes.len() as u64).next_power_of_two(),
+                    usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                });
+                *slot = Some((buffer, 0));
+            }
+            if let Some((buffer, count)) = slot {
+                if !bytes.is_empty() {
+                    queue.write_buffer(buffer, 0, bytes);
+                }
+                *count = data.len() as u32;
+            }
         }
     }
 
@@ -473,12 +477,12 @@ impl Renderer {
         pass.set_pipeline(&self.main);
         pass.set_bind_group(0, &self.bind_group, &[]);
         self.draw_meshes(&mut pass, &ranges);
-        if let Some((vb, n)) = &self.overlay[2] {
+        if let Some((vb, n)) = self.overlay[2].as_ref().filter(|(_, n)| *n > 0) {
             pass.set_vertex_buffer(0, vb.slice(..));
             pass.draw(0..*n, 0..1);
         }
         for (pipeline, slot) in [(&self.lines, 0), (&self.lines_on_top, 1)] {
-            if let Some((vb, n)) = &self.overlay[slot] {
+            if let Some((vb, n)) = self.overlay[slot].as_ref().filter(|(_, n)| *n > 0) {
                 pass.set_pipeline(pipeline);
                 pass.set_vertex_buffer(0, vb.slice(..));
                 pass.draw(0..*n, 0..1);

@@ -200,7 +200,7 @@ pub fn render_world(
     for note in world.overlay(overlays, &mut overlay) {
         eprintln!("overlay: {note}");
     }
-    renderer.set_overlay(&gpu.device, &overlay);
+    renderer.set_overlay(&gpu.device, &gpu.queue, &overlay);
     let target = Target::new(&gpu.device, width, height);
     let mut encoder = gpu.device.create_command_encoder(&Default::default());
     renderer.record(
