@@ -80,6 +80,20 @@ fn load(file: &Path, shape: &BodyShape) -> Result<Vec<MotionClip>> {
     }
 }
 
+/// Every clip of `files`, and the files' names for messages.
+fn load_all(files: &[PathBuf], shape: &BodyShape) -> Result<(Vec<MotionClip>, String)> {
+    let mut all = Vec::new();
+    for f in files {
+        all.extend(load(f, shape)?);
+    }
+    let names = files
+        .iter()
+        .map(|f| f.display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ");
+    Ok((all, names))
+}
+
 /// `clip` raised so the body stays above the floor (see `BodyModel::lift_clip_above_floor`).
 fn on_floor(model: &BodyModel, shape: &BodyShape, clip: &MotionClip) -> Result<MotionClip> {
     let mut c = clip.clone();
@@ -159,15 +173,7 @@ pub fn run(cmd: MotionCommand) -> Result<ExitCode> {
             frames,
             pixels_per_m,
         } => {
-            let mut all = Vec::new();
-            for f in &files {
-                all.extend(load(f, &shape)?);
-            }
-            let names = files
-                .iter()
-                .map(|f| f.display().to_string())
-                .collect::<Vec<_>>()
-                .join(", ");
+            let (all, names) = load_all(&files, &shape)?;
             let rows: Vec<MotionClip> = if clip.is_empty() {
                 all.first().into_iter().cloned().collect()
             } else {
@@ -239,15 +245,7 @@ pub fn run(cmd: MotionCommand) -> Result<ExitCode> {
             if !(fps.is_finite() && fps > 0.0) {
                 bail!("--fps {fps}: must be a positive number");
             }
-            let mut all = Vec::new();
-            for f in &files {
-                all.extend(load(f, &shape)?);
-            }
-            let names = files
-                .iter()
-                .map(|f| f.display().to_string())
-                .collect::<Vec<_>>()
-                .join(", ");
+            let (all, names) = load_all(&files, &shape)?;
             let mut library = Vec::new();
             for pair in &clip {
                 let (name, source) = pair

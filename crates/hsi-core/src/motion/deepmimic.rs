@@ -10,9 +10,10 @@
 //! by spine1-3; collars, wrists, feet and the head stay at rest. The root path is scaled by the
 //! ratio of hip heights so the feet stay on the ground.
 
+use super::retarget::{locals_from_world, spread_spine};
 use super::{MotionClip, Pose};
 use crate::error::{HsiError, Result};
-use crate::skeleton::{JOINT_COUNT, PARENTS, joint_index};
+use crate::skeleton::{JOINT_COUNT, joint_index};
 use glam::{Mat3, Quat, Vec3};
 use std::path::Path;
 
@@ -172,12 +173,7 @@ pub fn load_deepmimic(
                 world[j] = (src_world[si] * align[j]).normalize();
             }
         }
-        // Spine: spread the chest's rotation relative to the pelvis over spine1-3.
-        let chest_local = world[0].inverse() * world[11];
-        let step = Quat::IDENTITY.slerp(chest_local, 1.0 / 3.0);
-        world[9] = world[0] * step;
-        world[10] = world[9] * step;
-        world[11] = world[10] * step;
+        spread_spine(&mut world);
         // Joints the source lacks follow their parent rigidly.
         for (name, parent) in [
             ("left_foot", 3usize),
@@ -192,13 +188,10 @@ pub fn load_deepmimic(
                 world[j] = world[parent];
             }
         }
-        let mut pose = Pose::default();
-        for j in 0..JOINT_COUNT {
-            pose.rotations[j] = match PARENTS[j] {
-                p if p < 0 => world[j],
-                p => (world[p as usize].inverse() * world[j]).normalize(),
-            };
-        }
+        let mut pose = Pose {
+            rotations: locals_from_world(&world),
+            ..Pose::default()
+        };
         let pelvis_world = Vec3::new(
             root_pos.x * scale,
             root_pos.y * scale + ground_y,

@@ -13,7 +13,7 @@
 //! joint (spine3 for the torso, head for the head), so physics -> canonical -> physics is the
 //! identity and canonical -> physics keeps every mapped bone's direction.
 
-use super::retarget::{Retargeter, world_rotations};
+use super::retarget::{Retargeter, spread_spine, world_rotations};
 use super::{MotionClip, Pose};
 use crate::error::{HsiError, Result};
 use crate::io::npy::{NdArray, PyValue, parse_npy};
@@ -238,14 +238,7 @@ impl PhysMapping {
         let bw = p.world_rotations();
         let src = self.body_of.map(|b| bw[b]);
         let mut world = self.retarget.world_rotations(&src);
-        let idx = |n: &str| joint_index(n).unwrap_or(0);
-        // Spread the torso's rotation relative to the pelvis over spine1-3.
-        let (s1, s2, s3) = (idx("spine1"), idx("spine2"), idx("spine3"));
-        let chest = world[0].inverse() * world[s3];
-        let step = Quat::IDENTITY.slerp(chest, 1.0 / 3.0);
-        world[s1] = (world[0] * step).normalize();
-        world[s2] = (world[s1] * step).normalize();
-        world[s3] = (world[s2] * step).normalize();
+        spread_spine(&mut world);
         self.retarget.pose_from_world(&world, p.root_translation)
     }
 

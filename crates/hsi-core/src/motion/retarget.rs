@@ -105,18 +105,40 @@ impl Retargeter {
 
     /// A pose from target world rotations and the source pelvis position.
     pub(crate) fn pose_from_world(&self, world: &[Quat; JOINT_COUNT], src_pelvis: Vec3) -> Pose {
-        let mut pose = Pose::default();
-        for j in 0..JOINT_COUNT {
-            pose.rotations[j] = match PARENTS[j] {
-                p if p < 0 => world[j],
-                p => (world[p as usize].inverse() * world[j]).normalize(),
-            };
-        }
+        let mut pose = Pose {
+            rotations: locals_from_world(world),
+            ..Pose::default()
+        };
         let hips = src_pelvis * self.scale;
         pose.root_translation =
             Vec3::new(hips.x, hips.y + self.ground_y, hips.z) - self.rest_pelvis;
         pose
     }
+}
+
+/// Local rotations (relative to the parent) from world rotations.
+pub(crate) fn locals_from_world(world: &[Quat; JOINT_COUNT]) -> [Quat; JOINT_COUNT] {
+    let mut local = [Quat::IDENTITY; JOINT_COUNT];
+    for j in 0..JOINT_COUNT {
+        local[j] = match PARENTS[j] {
+            p if p < 0 => world[j],
+            p => (world[p as usize].inverse() * world[j]).normalize(),
+        };
+    }
+    local
+}
+
+/// Spreads spine3's world rotation relative to the pelvis evenly over spine1-3, for sources
+/// with one chest joint (DeepMimic's chest, the physics humanoid's torso).
+pub(crate) fn spread_spine(world: &mut [Quat; JOINT_COUNT]) {
+    let (s1, s2, s3) = (9, 10, 11);
+    debug_assert_eq!(JOINT_NAMES[s1], "spine1");
+    debug_assert_eq!(JOINT_NAMES[s3], "spine3");
+    let chest = world[0].inverse() * world[s3];
+    let step = Quat::IDENTITY.slerp(chest, 1.0 / 3.0);
+    world[s1] = (world[0] * step).normalize();
+    world[s2] = (world[s1] * step).normalize();
+    world[s3] = (world[s2] * step).normalize();
 }
 
 /// World rotations of a pose (FK of the local rotations).
