@@ -1,6 +1,13 @@
-//! SAMP runtime (see README: filled by the SAMP data and runtime issues).
+//! SAMP in Rust: the feature codec ([`features`]: MotionNet's 647-D state and the 2048-D
+//! interaction cuboid, exactly SAMP's layout) and the open training-data composer
+//! ([`dataset`]).
 //!
-//! Nothing is implemented yet.
+//! MotionNet/GoalNet inference and the controller arrive with the SAMP runtime issue.
+
+pub mod error;
+pub mod features;
+
+pub use error::{MotionNetError, Result};
 
 /// Control rate of the kinematic controller.
 pub const CONTROL_HZ: u32 = 30;
