@@ -1,6 +1,7 @@
 //! `hsi`: the headless command line of hsi.
 
 mod body_cmd;
+mod dataset_cmd;
 mod motion_cmd;
 mod navmesh_cmd;
 mod plan;
@@ -35,6 +36,8 @@ enum Command {
     /// Import motion clips, inspect them and draw them on the body.
     #[command(subcommand)]
     Motion(motion_cmd::MotionCommand),
+    #[command(subcommand)]
+    Dataset(dataset_cmd::DatasetCommand),
 }
 
 fn main() -> ExitCode {
@@ -45,6 +48,7 @@ fn main() -> ExitCode {
         Command::Navmesh(cmd) => navmesh_cmd::run(cmd),
         Command::Body(cmd) => body_cmd::run(cmd),
         Command::Motion(cmd) => motion_cmd::run(cmd),
+        Command::Dataset(cmd) => dataset_cmd::run(cmd),
     };
     match result {
         Ok(code) => code,

@@ -220,6 +220,8 @@ fn every_command_has_help() {
         vec!["motion", "info", "--help"],
         vec!["motion", "sheet", "--help"],
         vec!["motion", "export", "--help"],
+        vec!["dataset", "--help"],
+        vec!["dataset", "samp", "--help"],
     ] {
         let out = hsi(&args);
         assert!(out.status.success(), "{args:?}");
@@ -744,4 +746,80 @@ fn motion_export_writes_a_skinned_glb_of_a_mesh2motion_clip() {
         "{err}"
     );
     std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn dataset_samp_exports_samps_layout_and_reads_in_python() {
+    let dir = tmp("dataset");
+    let out_dir = dir.join("samp");
+    let sheet = dir.join("sheet.png");
+    let out = hsi(&[
+        "dataset",
+        "samp",
+        "--rooms",
+        "2",
+        "--variants",
+        "1",
+        "--seed",
+        "5",
+        "--shard-rows",
+        "3000",
+        "-o",
+        out_dir.to_str().unwrap(),
+        "--sheet",
+        sheet.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let rows = &report["report"]["rows"];
+    assert!(
+        rows[0].as_u64().unwrap() + rows[1].as_u64().unwrap() > 1000,
+        "{report}"
+    );
+    assert!(out_dir.join("metadata.json").exists() && out_dir.join("norm.safetensors").exists());
+    assert!(std::fs::read(&sheet).unwrap().starts_with(b"\x89PNG"));
+    // A second run into the same folder is refused unless asked for.
+    let again = hsi(&[
+        "dataset",
+        "samp",
+        "--rooms",
+        "1",
+        "-o",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert!(!again.status.success());
+    let err = String::from_utf8_lossy(&again.stderr);
+    assert!(
+        err.contains("not empty") && err.lines().count() == 1,
+        "{err}"
+    );
+    let bad = hsi(&[
+        "dataset",
+        "samp",
+        "--rooms",
+        "0",
+        "-o",
+        dir.join("x").to_str().unwrap(),
+    ]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("rooms"));
+    // The Python loader (standard library only) reads the export.
+    let train = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../python/train");
+    let py = Command::new("python3")
+        .args(["-m", "unittest", "samp.test_loader"])
+        .current_dir(&train)
+        .env("HSI_SAMP_EXPORT", &out_dir)
+        .output()
+        .expect("python3 is needed for the dataset loader test");
+    assert!(
+        py.status.success(),
+        "{}",
+        String::from_utf8_lossy(&py.stderr)
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
 }

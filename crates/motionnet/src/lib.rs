@@ -4,6 +4,7 @@
 //!
 //! MotionNet/GoalNet inference and the controller arrive with the SAMP runtime issue.
 
+pub mod dataset;
 pub mod error;
 pub mod features;
 
@@ -11,3 +12,8 @@ pub use error::{MotionNetError, Result};
 
 /// Control rate of the kinematic controller.
 pub const CONTROL_HZ: u32 = 30;
+
+/// The README's example, compiled and run as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
