@@ -40,6 +40,14 @@ pub enum DatasetCommand {
         /// assets/motions/samp_source.json).
         #[arg(long)]
         motions: Option<PathBuf>,
+        /// Models (glTF/OBJ files, one piece each) that may replace seats, sofas and beds of
+        /// the same class (default: ../shared/data/furniture/kaykit next to this repository,
+        /// when present; `none` for procedural furniture only).
+        #[arg(long)]
+        furniture: Option<PathBuf>,
+        /// Chance that a piece is replaced by a model of its class, per room variant.
+        #[arg(long, default_value_t = 0.35)]
+        swap_probability: f32,
         /// Also draw a contact sheet of sample sequences (PNG).
         #[arg(long)]
         sheet: Option<PathBuf>,
@@ -75,6 +83,8 @@ pub fn run(cmd: DatasetCommand) -> Result<ExitCode> {
         test_fraction,
         shard_rows,
         motions,
+        furniture,
+        swap_probability,
         sheet,
         overwrite,
         output,
@@ -86,6 +96,7 @@ pub fn run(cmd: DatasetCommand) -> Result<ExitCode> {
         variants_per_room: variants,
         locomotion_legs: legs,
         test_fraction,
+        swap_probability,
         ..Default::default()
     };
     config.validate()?;
@@ -120,6 +131,7 @@ pub fn run(cmd: DatasetCommand) -> Result<ExitCode> {
     let model = BodyModel::load(&BodyModel::default_path())?;
     let mut shape = BodyShape::default();
     model.shape(&[], &mut shape)?;
+    let pool = furniture_pool(furniture.as_deref(), seed, test_fraction)?;
     let bar = indicatif::ProgressBar::new(rooms as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{msg:>9} [{bar:30}] {pos}/{len} rooms {elapsed}")
@@ -127,10 +139,14 @@ pub fn run(cmd: DatasetCommand) -> Result<ExitCode> {
     );
     bar.set_message("compose");
     let t_compose = Instant::now();
-    let out =
-        hsi_motionnet::dataset::generate::generate_rooms(&lib, &model, &shape, &config, &|done| {
-            bar.set_position(done as u64)
-        })?;
+    let out = hsi_motionnet::dataset::generate::generate_rooms(
+        &lib,
+        &model,
+        &shape,
+        &config,
+        &pool,
+        &|done| bar.set_position(done as u64),
+    )?;
     bar.finish_and_clear();
     let compose_s = t_compose.elapsed().as_secs_f64();
     let t_export = Instant::now();
@@ -144,6 +160,7 @@ pub fn run(cmd: DatasetCommand) -> Result<ExitCode> {
             "command": std::env::args().collect::<Vec<_>>().join(" "),
             "skipped_targets": skipped,
             "compose_s": compose_s,
+            "furniture_pool": pool.objects.iter().map(|(o, test)| json!({"name": o.name, "category": o.category.name(), "test": test})).collect::<Vec<_>>(),
         }),
     )?;
     let export_s = t_export.elapsed().as_secs_f64();
@@ -211,6 +228,65 @@ pub fn run(cmd: DatasetCommand) -> Result<ExitCode> {
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The swap-in models: every glTF/GLB/OBJ file of `dir` holding one piece with sit or lie
+/// anchors; each model is held out with probability `test_fraction` (by a hash of its name).
+fn furniture_pool(
+    dir: Option<&Path>,
+    seed: u64,
+    test_fraction: f32,
+) -> Result<hsi_motionnet::dataset::rooms::FurniturePool> {
+    use hsi_motionnet::dataset::rooms::FurniturePool;
+    let default =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/furniture/kaykit");
+    let dir = match dir {
+        Some(d) if d.as_os_str() == "none" => return Ok(FurniturePool::default()),
+        Some(d) => d.to_path_buf(),
+        None if default.is_dir() => default,
+        None => {
+            eprintln!(
+                "no furniture pool (../shared/data/furniture/kaykit not found): procedural furniture only"
+            );
+            return Ok(FurniturePool::default());
+        }
+    };
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .with_context(|| format!("{}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "gltf" | "glb" | "obj"))
+        })
+        .collect();
+    files.sort();
+    let mut objects = Vec::new();
+    for f in &files {
+        let scene = hsi_core::io::load_scene(f, &hsi_core::io::ImportOptions::default())
+            .with_context(|| format!("{}", f.display()))?;
+        if let [o] = scene.objects() {
+            let mut o = o.clone();
+            o.name = f
+                .file_stem()
+                .map(|s| s.to_string_lossy().to_string())
+                .unwrap_or(o.name);
+            objects.push(o);
+        }
+    }
+    let held_out = |name: &str| {
+        let h = name.bytes().fold(seed ^ 0xcbf2_9ce4_8422_2325, |h, b| {
+            (h ^ b as u64).wrapping_mul(0x100_0000_01b3)
+        });
+        ((h >> 11) as f64 / (1u64 << 53) as f64) < test_fraction as f64
+    };
+    let pool = FurniturePool::new(objects, held_out);
+    eprintln!(
+        "furniture pool: {} models with seats or beds from {}",
+        pool.objects.len(),
+        dir.display()
+    );
+    Ok(pool)
 }
 
 /// Frames worth showing in a sequence: one per phase of interest, mid-phase.

@@ -6,6 +6,7 @@ use hsi_core::body::{BodyModel, BodyShape};
 use hsi_core::motion::MotionClip;
 use hsi_motionnet::dataset::export::export;
 use hsi_motionnet::dataset::generate::*;
+use hsi_motionnet::dataset::rooms::{FurniturePool, swap_furniture};
 use hsi_motionnet::dataset::{ClipLibrary, Phase};
 use hsi_motionnet::features::layout::*;
 use hsi_motionnet::features::*;
@@ -45,7 +46,15 @@ fn bedroom() -> &'static RoomOutput {
     static R: OnceLock<RoomOutput> = OnceLock::new();
     R.get_or_init(|| {
         let f = fixture();
-        generate_room_sequences(&f.lib, &f.model, &f.shape, &config(), 1).unwrap()
+        generate_room_sequences(
+            &f.lib,
+            &f.model,
+            &f.shape,
+            &config(),
+            &FurniturePool::default(),
+            1,
+        )
+        .unwrap()
     })
 }
 
@@ -94,7 +103,15 @@ fn a_bedroom_has_every_kind_of_sequence_and_every_action() {
 #[test]
 fn composing_is_deterministic() {
     let f = fixture();
-    let again = generate_room_sequences(&f.lib, &f.model, &f.shape, &config(), 1).unwrap();
+    let again = generate_room_sequences(
+        &f.lib,
+        &f.model,
+        &f.shape,
+        &config(),
+        &FurniturePool::default(),
+        1,
+    )
+    .unwrap();
     let a = bedroom();
     assert_eq!(a.sequences.len(), again.sequences.len());
     for (x, y) in a.sequences.iter().zip(&again.sequences) {
@@ -132,7 +149,15 @@ fn the_export_writes_what_metadata_says_and_keeps_test_objects_out_of_training()
     let f = fixture();
     let mut cfg = config();
     cfg.test_fraction = 0.5;
-    let rooms = generate_rooms(&f.lib, &f.model, &f.shape, &cfg, &|_| {}).unwrap();
+    let rooms = generate_rooms(
+        &f.lib,
+        &f.model,
+        &f.shape,
+        &cfg,
+        &FurniturePool::default(),
+        &|_| {},
+    )
+    .unwrap();
     let dir = std::env::temp_dir().join(format!("hsi-dataset-test-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let report = export(&rooms, &cfg, &dir, 1000, serde_json::json!({})).unwrap();
@@ -253,4 +278,37 @@ fn bad_settings_and_libraries_are_typed_errors() {
     }
     let e = ClipLibrary::new(&in_place).unwrap_err().to_string();
     assert!(e.contains("root motion"), "{e}");
+}
+
+#[test]
+fn swapped_furniture_fills_the_slot_and_keeps_its_split() {
+    use hsi_core::procedural::{RoomKind, generate_room};
+    use rand::SeedableRng;
+    // The pool: the pieces of another room, half of them held out.
+    let other = generate_room(RoomKind::Living, 99).unwrap();
+    let pool = FurniturePool::new(other.objects().to_vec(), |name| name.ends_with("_1"));
+    assert!(!pool.is_empty());
+    let mut scene = generate_room(RoomKind::Living, 5).unwrap();
+    let before = scene.clone();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let swapped = swap_furniture(&mut scene, &pool, 1.0, |i| i % 2 == 1, &mut rng);
+    let mut any = false;
+    for (i, name) in swapped.iter().enumerate() {
+        let Some(name) = name else { continue };
+        any = true;
+        let (a, b) = (
+            before.objects()[i].world_aabb(),
+            scene.objects()[i].world_aabb(),
+        );
+        assert!(
+            (a.size() - b.size()).abs().max_element() < 1e-3,
+            "{name}: {a:?} vs {b:?}"
+        );
+        assert!((a.min.y - b.min.y).abs() < 1e-3 && (a.center() - b.center()).length() < 1e-3);
+        assert_eq!(scene.objects()[i].category, before.objects()[i].category);
+        assert!(!scene.objects()[i].anchors.is_empty());
+        // Held-out models only go to held-out slots.
+        assert_eq!(name.ends_with("_1"), i % 2 == 1, "{name} in slot {i}");
+    }
+    assert!(any, "nothing was swapped");
 }

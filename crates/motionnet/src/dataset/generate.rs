@@ -4,7 +4,9 @@
 
 use super::compose::{BodyRig, FPS, Phase, Track};
 use super::library::ClipLibrary;
-use super::rooms::{Director, FloorSampler, Interaction, rescale_objects};
+use super::rooms::{
+    Director, FloorSampler, FurniturePool, Interaction, rescale_objects, swap_furniture,
+};
 use crate::error::{MotionNetError, Result};
 use crate::features::layout::ACTION_COUNT;
 use crate::features::{CharacterFrame, InteractionCuboid, world_joints};
@@ -33,6 +35,8 @@ pub struct DatasetConfig {
     pub max_penetration_m: f32,
     /// Voxel size of the per-object SDF used for penetration, contacts and occupancy.
     pub sdf_voxel_m: f32,
+    /// Chance that a seat, sofa or bed is replaced by a pool model of its class (per variant).
+    pub swap_probability: f32,
 }
 
 impl Default for DatasetConfig {
@@ -45,6 +49,7 @@ impl Default for DatasetConfig {
             test_fraction: 0.15,
             max_penetration_m: 0.02,
             sdf_voxel_m: 0.02,
+            swap_probability: 0.35,
         }
     }
 }
@@ -90,6 +95,13 @@ impl DatasetConfig {
                 "must be positive",
             ));
         }
+        if !(0.0..=1.0).contains(&self.swap_probability) {
+            return Err(bad(
+                "swap_probability",
+                self.swap_probability,
+                "must lie in [0, 1]",
+            ));
+        }
         if !(0.005..=0.1).contains(&self.sdf_voxel_m) {
             return Err(bad(
                 "sdf_voxel_m",
@@ -128,6 +140,8 @@ pub struct ObjectInstance {
     pub category: String,
     pub scale: [f32; 3],
     pub box_size_m: [f32; 3],
+    /// The pool model swapped into this slot (`None`: the room's procedural piece).
+    pub model: Option<String>,
     pub split: Split,
 }
 
@@ -336,6 +350,7 @@ pub fn generate_room_sequences(
     model: &BodyModel,
     shape: &BodyShape,
     config: &DatasetConfig,
+    pool: &FurniturePool,
     room: u32,
 ) -> Result<RoomOutput> {
     let kind = RoomKind::ALL[room as usize % RoomKind::ALL.len()];
@@ -355,6 +370,13 @@ pub fn generate_room_sequences(
         let mut rng =
             ChaCha8Rng::seed_from_u64(mix_seed(config.seed, &[room as u64, variant as u64, 1]));
         let mut scene = base.clone();
+        let swapped = swap_furniture(
+            &mut scene,
+            pool,
+            config.swap_probability as f64,
+            |i| split_of(config, &[room as u64, i as u64]) == Split::Test,
+            &mut rng,
+        );
         let scales = rescale_objects(&mut scene, &mut rng);
         let tris = hsi_navmesh::scene_triangles(&scene);
         let (navmesh, _) = hsi_navmesh::build_navmesh(&tris, &hsi_navmesh::NavConfig::default())?;
@@ -465,6 +487,7 @@ pub fn generate_room_sequences(
                 category: o.category.name().to_string(),
                 scale: scales[index].to_array(),
                 box_size_m: size.to_array(),
+                model: swapped[index].clone(),
                 split,
             });
             out.sequences.push(Sequence {
@@ -498,6 +521,7 @@ pub fn generate_rooms(
     model: &BodyModel,
     shape: &BodyShape,
     config: &DatasetConfig,
+    pool: &FurniturePool,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<Vec<RoomOutput>> {
     use rayon::prelude::*;
@@ -507,7 +531,7 @@ pub fn generate_rooms(
     (0..config.rooms as u32)
         .into_par_iter()
         .map(|room| {
-            let out = generate_room_sequences(lib, model, shape, config, room);
+            let out = generate_room_sequences(lib, model, shape, config, pool, room);
             progress(done.fetch_add(1, Ordering::Relaxed) + 1);
             out
         })

@@ -7,7 +7,7 @@ use super::compose::{
 };
 use super::library::ClipLibrary;
 use hsi_core::glam::Vec3;
-use hsi_core::{Anchor, Category, Scene};
+use hsi_core::{Anchor, Category, Scene, SceneObject};
 use hsi_navmesh::{NavMesh, NavQuery, Path, PolyId};
 use rand::Rng;
 
@@ -75,6 +75,93 @@ pub fn rescale_objects(scene: &mut Scene, rng: &mut impl Rng) -> Vec<Vec3> {
         scales[i] = accepted;
     }
     scales
+}
+
+/// Replacement furniture (e.g. KayKit models) by category, each assigned to a split so a
+/// held-out model never appears in training rooms.
+#[derive(Debug, Clone, Default)]
+pub struct FurniturePool {
+    pub objects: Vec<(SceneObject, bool)>,
+}
+
+impl FurniturePool {
+    /// `objects` with sit or lie anchors; `held_out(name)` says which go to the test split.
+    pub fn new(objects: Vec<SceneObject>, held_out: impl Fn(&str) -> bool) -> FurniturePool {
+        FurniturePool {
+            objects: objects
+                .into_iter()
+                .filter(|o| {
+                    o.anchors
+                        .iter()
+                        .any(|a| matches!(a, Anchor::Sit { .. } | Anchor::Lie { .. }))
+                })
+                .map(|o| {
+                    let test = held_out(&o.name);
+                    (o, test)
+                })
+                .collect(),
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.objects.is_empty()
+    }
+}
+
+/// With probability `p`, replaces each seat, sofa or bed by a pool model of the same category
+/// (and the slot's split), fitted to the slot's box (per-axis scale) and standing where the
+/// original stood. Returns, per object, the name of the model swapped in.
+pub fn swap_furniture(
+    scene: &mut Scene,
+    pool: &FurniturePool,
+    p: f64,
+    slot_is_test: impl Fn(usize) -> bool,
+    rng: &mut impl Rng,
+) -> Vec<Option<String>> {
+    let n = scene.objects().len();
+    let mut swapped = vec![None; n];
+    if pool.is_empty() {
+        return swapped;
+    }
+    for (i, slot) in swapped.iter_mut().enumerate() {
+        let o = scene.objects()[i].clone();
+        let usable = o
+            .anchors
+            .iter()
+            .any(|a| matches!(a, Anchor::Sit { .. } | Anchor::Lie { .. }));
+        if !usable || !rng.random_bool(p) {
+            continue;
+        }
+        let test = slot_is_test(i);
+        let candidates: Vec<&SceneObject> = pool
+            .objects
+            .iter()
+            .filter(|(c, t)| c.category == o.category && *t == test)
+            .map(|(c, _)| c)
+            .collect();
+        if candidates.is_empty() {
+            continue;
+        }
+        let c = candidates[rng.random_range(0..candidates.len())];
+        let (from, to) = (o.local_aabb(), c.local_aabb());
+        let scale = (from.size() * o.world_from_object.scale) / to.size().max(Vec3::splat(1e-3));
+        let mut t = o.world_from_object;
+        t.scale = scale;
+        // The new model's base centre lands on the old one's.
+        let base = |b: &hsi_core::Aabb| Vec3::new(b.center().x, b.min.y, b.center().z);
+        let old = o.world_from_object.to_mat4().transform_point3(base(&from));
+        t.translation = Vec3::ZERO;
+        let new = t.to_mat4().transform_point3(base(&to));
+        t.translation = old - new;
+        let replaced = &mut scene.objects_mut()[i];
+        replaced.world_from_object = t;
+        replaced.mesh = c.mesh.clone();
+        replaced.anchors = c.anchors.clone();
+        replaced.source = c.source.clone();
+        replaced.name = format!("{}<-{}", o.name, c.name);
+        *slot = Some(c.name.clone());
+    }
+    swapped
 }
 
 /// Random points on the largest walkable island, by area.
