@@ -510,15 +510,16 @@ impl<'a, R: Rng> Composer<'a, R> {
         let side = Vec3::new(f.z, 0.0, -f.x);
         for step in 0..=25 {
             let o = base + f * (0.02 * step as f32);
-            // Toes reach 0.17 m either way while the body turns; shins and thighs 0.12 m.
-            let clear = [(0.08f32, 0.17f32), (0.3, 0.12), (0.5, 0.12)]
+            // While the body turns there, its feet sweep a ring of 0.25 m (the stance is wide
+            // sideways) and its legs one of 0.2 m.
+            let clear = [(0.08f32, 0.25f32), (0.2, 0.25), (0.45, 0.2)]
                 .iter()
-                .all(|&(h, reach)| {
-                    [-reach, 0.0, reach].iter().all(|&d| {
-                        [-0.15f32, 0.15]
-                            .iter()
-                            .all(|&s| distance(o + Vec3::Y * h + f * d + side * s) > 0.07)
-                    })
+                .all(|&(h, r)| {
+                    (0..8).all(|k| {
+                        let a = k as f32 * std::f32::consts::FRAC_PI_4;
+                        let d = f * (r * a.cos()) + side * (r * a.sin());
+                        distance(o + Vec3::Y * h + d) > 0.04
+                    }) && distance(o + Vec3::Y * h) > 0.04
                 });
             if clear {
                 return o;
@@ -751,16 +752,26 @@ impl<'a, R: Rng> Composer<'a, R> {
         (0.005 - worst).max(0.0)
     }
 
-    /// Where to lie: the anchor slid away from the head end (a headboard) until a lift
-    /// clears the body, and that lift. The fallback is the anchor itself.
+    /// Where to lie: the anchor slid away from the head end (a headboard, a sofa arm) and
+    /// sideways (a backrest) until a lift clears the body, smallest displacement first; and
+    /// that lift. The fallback is the anchor itself.
     fn lying_place(&self, bed: &LieTarget, clearance: &dyn Fn(&Pose) -> f32) -> (LieTarget, f32) {
         let axis = Vec3::new(bed.head.x - bed.pelvis.x, 0.0, bed.head.z - bed.pelvis.z)
             .normalize_or(Vec3::Z);
-        for step in 0..25 {
-            let s = 0.025 * step as f32;
+        let across = Vec3::new(axis.z, 0.0, -axis.x);
+        let mut moves: Vec<(f32, f32)> = (0..25)
+            .flat_map(|i| {
+                [0.0f32, 0.05, -0.05, 0.1, -0.1, 0.15, -0.15]
+                    .into_iter()
+                    .map(move |l| (0.025 * i as f32, l))
+            })
+            .collect();
+        moves.sort_by(|a, b| (a.0 + a.1.abs()).total_cmp(&(b.0 + b.1.abs())));
+        for (slide, lateral) in moves {
+            let shift = -axis * slide + across * lateral;
             let moved = LieTarget {
-                pelvis: bed.pelvis - axis * s,
-                head: bed.head - axis * s,
+                pelvis: bed.pelvis + shift,
+                head: bed.head + shift,
             };
             let lift = self.lying_lift(&moved, clearance);
             if lift < 0.25 && clearance(&self.lying_pose_at(0.0, &moved, lift)) > -0.005 {

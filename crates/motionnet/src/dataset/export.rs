@@ -189,6 +189,16 @@ pub struct Quality {
     pub lie_anchor_error_m: Summary,
     /// Frames not exported because they (or the next frame) went deeper than the limit.
     pub rejected_frames: usize,
+    /// Per phase (walk, turn, sit_enter, seated, ...): checked frames, share over the limit,
+    /// mean depth.
+    pub penetration_by_phase: std::collections::BTreeMap<String, PhaseQuality>,
+}
+
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct PhaseQuality {
+    pub frames: usize,
+    pub over_limit_fraction: f32,
+    pub mean_m: f32,
 }
 
 /// What the export wrote, also the body of `metadata.json`.
@@ -258,6 +268,7 @@ pub fn export(
     let (mut pen, mut skate, mut sit_err, mut lie_err) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut rejected = 0usize;
+    let mut by_phase: std::collections::BTreeMap<String, PhaseQuality> = Default::default();
     let mut frames_composed = 0usize;
     let mut x = [0.0f32; STATE_DIM];
     let mut y = [0.0f32; STATE_DIM];
@@ -280,6 +291,16 @@ pub fn export(
             for i in 0..n {
                 if s.checked[i] {
                     pen.push(s.penetration_m[i]);
+                    let name = serde_json::to_value(s.track.phase[i])
+                        .ok()
+                        .and_then(|v| v.as_str().map(str::to_string))
+                        .unwrap_or_default();
+                    let e = by_phase.entry(name).or_default();
+                    e.frames += 1;
+                    e.mean_m += s.penetration_m[i];
+                    if s.penetration_m[i] > config.max_penetration_m {
+                        e.over_limit_fraction += 1.0;
+                    }
                 }
                 if i > 0 {
                     for (c, j) in [(3usize, 7usize), (4, 3)] {
@@ -469,6 +490,11 @@ pub fn export(
         .iter()
         .filter(|&&p| p > config.max_penetration_m)
         .count();
+    for e in by_phase.values_mut() {
+        let n = e.frames.max(1) as f32;
+        e.mean_m /= n;
+        e.over_limit_fraction /= n;
+    }
     let quality = Quality {
         penetration_over_limit_fraction: over as f32 / pen.len().max(1) as f32,
         penetration_m: Summary::of(pen),
@@ -476,6 +502,7 @@ pub fn export(
         sit_anchor_error_m: Summary::of(sit_err),
         lie_anchor_error_m: Summary::of(lie_err),
         rejected_frames: rejected,
+        penetration_by_phase: by_phase,
     };
     let count = |s: Split| objects.iter().filter(|o| o.split == s).count();
     let mut shards = writers[0].shards.clone();
