@@ -759,7 +759,7 @@ impl<'a, R: Rng> Composer<'a, R> {
         let axis = Vec3::new(bed.head.x - bed.pelvis.x, 0.0, bed.head.z - bed.pelvis.z)
             .normalize_or(Vec3::Z);
         let across = Vec3::new(axis.z, 0.0, -axis.x);
-        let mut moves: Vec<(f32, f32)> = (0..25)
+        let mut moves: Vec<(f32, f32)> = (0..29)
             .flat_map(|i| {
                 [0.0f32, 0.05, -0.05, 0.1, -0.1, 0.15, -0.15]
                     .into_iter()
@@ -774,7 +774,8 @@ impl<'a, R: Rng> Composer<'a, R> {
                 head: bed.head + shift,
             };
             let lift = self.lying_lift(&moved, clearance);
-            if lift < 0.25 && clearance(&self.lying_pose_at(0.0, &moved, lift)) > -0.005 {
+            // Within 12 mm is accepted: under the 20 mm a frame is rejected at.
+            if lift < 0.25 && clearance(&self.lying_pose_at(0.0, &moved, lift)) > -0.012 {
                 return (moved, lift);
             }
         }
