@@ -636,6 +636,7 @@ impl<'a, R: Rng> Composer<'a, R> {
         seated_s: f32,
         stand_up: bool,
         distance: &dyn Fn(Vec3) -> f32,
+        clearance: &dyn Fn(&Pose) -> f32,
     ) -> Vec3 {
         let heading = yaw_of(seat.facing);
         let origin = self.position;
@@ -649,7 +650,11 @@ impl<'a, R: Rng> Composer<'a, R> {
             false,
             enter.clip.poses[0].root_translation,
         );
-        let delta = seat.pelvis - (natural_end.root_translation + self.rig.rest[0]);
+        let style = self.rng.random_range(0..self.lib.sit_idle.len());
+        let idle = &self.lib.sit_idle[style];
+        let to_seat = seat.pelvis - (natural_end.root_translation + self.rig.rest[0]);
+        let delta =
+            to_seat + self.seat_adjustment(idle, origin, heading, to_seat, distance, clearance);
         let frames = (d * FPS).round() as usize;
         for k in 0..=frames {
             let t = k as f32 / FPS;
@@ -663,8 +668,6 @@ impl<'a, R: Rng> Composer<'a, R> {
             );
             self.emit(pose, SIT, Phase::SitEnter);
         }
-        let style = self.rng.random_range(0..self.lib.sit_idle.len());
-        let idle = &self.lib.sit_idle[style];
         // Whole cycles, so the exit starts where the loop (and the enter clip) ends.
         let cycle = idle.clip.duration_s().max(0.1);
         let seated_s = (seated_s / cycle).round().max(1.0) * cycle;
@@ -677,6 +680,41 @@ impl<'a, R: Rng> Composer<'a, R> {
             self.stand_up(origin, heading, delta, distance);
         }
         delta
+    }
+
+    /// The smallest extra pelvis offset (forward off a backrest, up out of a cushion) that
+    /// seats the body within 12 mm of clear over the seated loop; `clearance` gives the
+    /// smallest signed distance of a posed body's vertices. Zero when none is found.
+    fn seat_adjustment(
+        &self,
+        idle: &SourceClip,
+        origin: Vec3,
+        heading: f32,
+        delta: Vec3,
+        distance: &dyn Fn(Vec3) -> f32,
+        clearance: &dyn Fn(&Pose) -> f32,
+    ) -> Vec3 {
+        let f = forward(heading);
+        let mut moves: Vec<(f32, f32)> = (0..9)
+            .flat_map(|i| (0..7).map(move |j| (0.02 * i as f32, 0.01 * j as f32)))
+            .collect();
+        moves.sort_by(|a, b| (a.0 + a.1).total_cmp(&(b.0 + b.1)));
+        let d = idle.clip.duration_s();
+        for (ahead, up) in moves {
+            let extra = f * ahead + Vec3::Y * up;
+            let worst = [0.0f32, 0.33, 0.66]
+                .iter()
+                .map(|&k| {
+                    let pose =
+                        self.seated_pose(idle, d * k, origin, heading, delta + extra, distance);
+                    clearance(&pose)
+                })
+                .fold(f32::INFINITY, f32::min);
+            if worst > -0.012 {
+                return extra;
+            }
+        }
+        Vec3::ZERO
     }
 
     fn stand_up(
@@ -795,7 +833,7 @@ impl<'a, R: Rng> Composer<'a, R> {
         self.lying_distance = Some(distance);
         let heading = yaw_of(seat.facing);
         let origin = self.position;
-        let delta = self.sit(seat, 0.8, false, distance);
+        let delta = self.sit(seat, 0.8, false, distance, clearance);
         let seated = self.track.poses.last().copied().unwrap_or_default();
         let frames = (LIE_TRANSITION_S * FPS).round() as usize;
         let (place, lift) = self.lying_place(bed, clearance);

@@ -392,7 +392,7 @@ impl Director<'_> {
         };
         let pelvis_correction = match bed {
             Some(b) => c.lie(&seat, &b, seated_s, distance, clearance),
-            None => c.sit(&seat, seated_s, true, distance),
+            None => c.sit(&seat, seated_s, true, distance, clearance),
         };
         let lying_at = c.lying_at;
         // Walk away and rest.
