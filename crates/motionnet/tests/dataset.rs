@@ -142,6 +142,7 @@ fn rerooting_composed_outputs_gives_the_next_inputs() {
     }
     assert!(checked > 100);
     assert!(worst <= 1e-5, "worst |re-rooted Y - next X| = {worst}");
+    println!("{checked} composed frames: worst |re-rooted Y - next X| = {worst:e}");
 }
 
 #[test]
