@@ -808,6 +808,29 @@ fn dataset_samp_exports_samps_layout_and_reads_in_python() {
     ]);
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("rooms"));
+    // A malformed clip library, and one missing a clip the composer needs, name the file.
+    let lib = dir.join("clips.json");
+    for (text, why) in [
+        ("[{\"name\": 3}", "not a clip library"),
+        ("[]", "no `idle` clip"),
+    ] {
+        std::fs::write(&lib, text).unwrap();
+        let y = dir.join("y");
+        let out = hsi(&[
+            "dataset",
+            "samp",
+            "--rooms",
+            "1",
+            "--motions",
+            lib.to_str().unwrap(),
+            "-o",
+            y.to_str().unwrap(),
+        ]);
+        assert!(!out.status.success());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("clips.json") && err.contains(why), "{err}");
+        assert!(!y.join("metadata.json").exists());
+    }
     // The Python loader (standard library only) reads the export.
     let train = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../python/train");
     let py = Command::new("python3")
