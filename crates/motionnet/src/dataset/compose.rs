@@ -747,12 +747,13 @@ impl<'a, R: Rng> Composer<'a, R> {
 
     /// The lying pose at clip time `t` with the pelvis over `bed.pelvis`, the head towards
     /// `bed.head` and the body tilted (about the pelvis) to the slope from pelvis to head
-    /// (a pillow), raised by `lift_m`.
-    /// The lying pose at clip time `t` with the pelvis over `bed.pelvis`, the head towards
-    /// `bed.head` and the body tilted (about the pelvis) to the slope from pelvis to head
-    /// (a pillow), raised by `lift_m`.
-    fn lying_pose_at(&self, t: f32, bed: &LieTarget, lift_m: f32) -> Pose {
-        let c = &self.lib.lie;
+    /// (a pillow), raised by `lift_m`; `mirror` lies on the other side.
+    fn lying_pose_at(&self, t: f32, bed: &LieTarget, lift_m: f32, mirror: bool) -> Pose {
+        let c = if mirror {
+            &self.lib.lie_mirrored
+        } else {
+            &self.lib.lie
+        };
         let first = c.clip.poses[0];
         let (pos, _) = world_joints(&self.rig.rest, &first);
         let clip_dir = pos[17] - pos[0];
@@ -782,42 +783,52 @@ impl<'a, R: Rng> Composer<'a, R> {
 
     /// The lift that keeps the lying body `margin` above the surface: `clearance` gives the
     /// smallest signed distance of a posed body's vertices to the object.
-    fn lying_lift(&self, bed: &LieTarget, clearance: &dyn Fn(&Pose) -> f32) -> f32 {
+    fn lying_lift(&self, bed: &LieTarget, mirror: bool, clearance: &dyn Fn(&Pose) -> f32) -> f32 {
         let d = self.lib.lie.clip.duration_s();
         let worst = (0..4)
-            .map(|k| clearance(&self.lying_pose_at(d * k as f32 / 3.0, bed, 0.0)))
+            .map(|k| clearance(&self.lying_pose_at(d * k as f32 / 3.0, bed, 0.0, mirror)))
             .fold(f32::INFINITY, f32::min);
         (0.005 - worst).max(0.0)
     }
 
     /// Where to lie: the anchor slid away from the head end (a headboard, a sofa arm) and
-    /// sideways (a backrest) until a lift clears the body, smallest displacement first; and
-    /// that lift. The fallback is the anchor itself.
-    fn lying_place(&self, bed: &LieTarget, clearance: &dyn Fn(&Pose) -> f32) -> (LieTarget, f32) {
+    /// sideways (a backrest), on either side, until a lift clears the body — smallest
+    /// displacement first; with that lift and side. The fallback is the anchor itself.
+    fn lying_place(
+        &self,
+        bed: &LieTarget,
+        clearance: &dyn Fn(&Pose) -> f32,
+    ) -> (LieTarget, f32, bool) {
         let axis = Vec3::new(bed.head.x - bed.pelvis.x, 0.0, bed.head.z - bed.pelvis.z)
             .normalize_or(Vec3::Z);
         let across = Vec3::new(axis.z, 0.0, -axis.x);
-        let mut moves: Vec<(f32, f32)> = (0..29)
+        let mut moves: Vec<(f32, f32, bool)> = (0..29)
             .flat_map(|i| {
-                [0.0f32, 0.05, -0.05, 0.1, -0.1, 0.15, -0.15]
+                [0.0f32, 0.05, -0.05, 0.1, -0.1, 0.15, -0.15, 0.2, -0.2]
                     .into_iter()
-                    .map(move |l| (0.025 * i as f32, l))
+                    .flat_map(move |l| [false, true].map(|m| (0.025 * i as f32, l, m)))
             })
             .collect();
-        moves.sort_by(|a, b| (a.0 + a.1.abs()).total_cmp(&(b.0 + b.1.abs())));
-        for (slide, lateral) in moves {
+        let cost = |m: &(f32, f32, bool)| m.0 + m.1.abs() + if m.2 { 0.01 } else { 0.0 };
+        moves.sort_by(|a, b| cost(a).total_cmp(&cost(b)));
+        for (slide, lateral, mirror) in moves {
             let shift = -axis * slide + across * lateral;
             let moved = LieTarget {
                 pelvis: bed.pelvis + shift,
                 head: bed.head + shift,
             };
-            let lift = self.lying_lift(&moved, clearance);
+            // Cheap first: the lift that clears the first frame, then the whole clip.
+            let first = clearance(&self.lying_pose_at(0.0, &moved, 0.0, mirror));
+            if first < -0.25 {
+                continue;
+            }
+            let lift = self.lying_lift(&moved, mirror, clearance);
             // Within 12 mm is accepted: under the 20 mm a frame is rejected at.
-            if lift < 0.25 && clearance(&self.lying_pose_at(0.0, &moved, lift)) > -0.012 {
-                return (moved, lift);
+            if lift < 0.25 && clearance(&self.lying_pose_at(0.0, &moved, lift, mirror)) > -0.012 {
+                return (moved, lift, mirror);
             }
         }
-        (*bed, self.lying_lift(bed, clearance))
+        (*bed, self.lying_lift(bed, false, clearance), false)
     }
 
     /// Sits on the edge `seat`, lies down on `bed` for `lying_s`, gets up and stands. Returns
@@ -836,10 +847,10 @@ impl<'a, R: Rng> Composer<'a, R> {
         let delta = self.sit(seat, 0.8, false, distance, clearance);
         let seated = self.track.poses.last().copied().unwrap_or_default();
         let frames = (LIE_TRANSITION_S * FPS).round() as usize;
-        let (place, lift) = self.lying_place(bed, clearance);
+        let (place, lift, mirror) = self.lying_place(bed, clearance);
         let bed = &place;
         self.lying_at = Some(place.pelvis);
-        let lying0 = self.lying_pose_at(0.0, bed, lift);
+        let lying0 = self.lying_pose_at(0.0, bed, lift, mirror);
         // Between sitting and lying the body swings over the surface: an arc keeps it clear.
         let arc = |s: f32| Vec3::Y * (4.0 * s * (1.0 - s) * LIE_ARC_M);
         for k in 1..=frames {
@@ -850,10 +861,10 @@ impl<'a, R: Rng> Composer<'a, R> {
         }
         let n = (lying_s * FPS).round() as usize;
         for k in 1..=n {
-            let pose = self.lying_pose_at(k as f32 / FPS, bed, lift);
+            let pose = self.lying_pose_at(k as f32 / FPS, bed, lift, mirror);
             self.emit(pose, LIE, Phase::Lying);
         }
-        let last = self.lying_pose_at(n as f32 / FPS, bed, lift);
+        let last = self.lying_pose_at(n as f32 / FPS, bed, lift, mirror);
         for k in 1..=frames {
             let s = smoothstep(k as f32 / frames as f32);
             let mut p = last.lerp(&seated, s);

@@ -376,6 +376,8 @@ pub fn export(
                 "frames": n,
                 "rows": rows,
                 "pelvis_correction_m": s.interaction.map(|i| i.pelvis_correction.to_array()),
+                "max_penetration_m": s.penetration_m.iter().copied().fold(0.0f32, f32::max),
+                "frames_over_limit": s.penetration_m.iter().filter(|&&p| p > config.max_penetration_m).count(),
             }));
         }
     }

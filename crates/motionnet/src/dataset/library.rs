@@ -40,6 +40,8 @@ pub struct ClipLibrary {
     pub sit_idle: Vec<SourceClip>,
     pub sit_exit: SourceClip,
     pub lie: SourceClip,
+    /// The lying clip mirrored: the body on its other side.
+    pub lie_mirrored: SourceClip,
 }
 
 /// Clip names the library needs, by role; `idle*`, `walk*` and `sit_idle`/`sit_talk` give
@@ -96,6 +98,7 @@ impl ClipLibrary {
             sit_idle: with_mirrors(&["sit_idle", "sit_talk"])?,
             sit_exit: find("sit_exit")?,
             lie: find("lie")?,
+            lie_mirrored: SourceClip::new(find("lie")?.clip.mirrored()),
         })
     }
 
