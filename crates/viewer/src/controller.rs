@@ -70,6 +70,9 @@ enum State {
     Lying { t: f32 },
 }
 
+/// Running speed: the sprint cycle (5.6 m/s) slowed to an indoor run.
+const RUN_SPEED_M_S: f32 = 3.0;
+
 /// Pelvis joint above the seat surface when seated (Anny), metres.
 const PELVIS_OVER_SEAT_M: f32 = 0.09;
 
@@ -208,6 +211,8 @@ impl CharacterController for ClipPlayback {
                 };
                 let target_speed = if self.gait == clip_index("idle") {
                     0.0
+                } else if self.gait == clip_index("run") {
+                    RUN_SPEED_M_S * want.length().max(0.3)
                 } else {
                     self.clip_speed(self.gait) * want.length().max(0.3)
                 };
@@ -223,7 +228,13 @@ impl CharacterController for ClipPlayback {
                 }
                 let fwd = Vec3::new(self.heading_rad.sin(), 0.0, self.heading_rad.cos());
                 self.position += fwd * self.speed_m_s * dt;
-                self.phase_s += dt;
+                // The gait cycle advances with distance, so a loop time-warped to another
+                // speed keeps its feet planted.
+                self.phase_s += if self.gait == clip_index("idle") {
+                    dt
+                } else {
+                    dt * (self.speed_m_s / self.clip_speed(self.gait).max(0.1)).clamp(0.2, 2.0)
+                };
             }
             State::SitEnter { t } => {
                 let d = self.clip("sit_enter").duration_s();
@@ -418,6 +429,26 @@ mod tests {
         // Feet near the floor: the pelvis at walking height.
         let pelvis = c.pelvis(&c.pose());
         assert!(pelvis.y > 0.8 && pelvis.y < 1.05, "{pelvis}");
+    }
+
+    #[test]
+    fn running_is_faster_than_walking() {
+        let distance = |run: bool| {
+            let mut c = player();
+            let input = ControlInput {
+                move_xz: Vec2::new(0.0, 1.0),
+                run,
+                ..Default::default()
+            };
+            for _ in 0..60 {
+                c.step(&input, 1.0 / 30.0);
+            }
+            (c.position().z, c.action())
+        };
+        let ((walk, a), (run, b)) = (distance(false), distance(true));
+        assert_eq!((a, b), ("walk", "run"));
+        // Two seconds: about 2 m walking, 5 m running (less the speed ramps).
+        assert!(run > 2.0 * walk && run > 4.0, "walk {walk} m, run {run} m");
     }
 
     #[test]
