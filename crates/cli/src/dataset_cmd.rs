@@ -33,6 +33,11 @@ pub enum DatasetCommand {
         /// Share of base objects held out (with all their copies) for the test split.
         #[arg(long, default_value_t = 0.15)]
         test_fraction: f32,
+        /// Also write SAMP_Training's text files (samp_txt/{train,test}/Input.txt, Output.txt,
+        /// Sequences.txt, InputNorm.txt, OutputNorm.txt), which its data_parser.py reads as is;
+        /// about 8 bytes per value, 4x the safetensors.
+        #[arg(long)]
+        samp_txt: bool,
         /// Rows per safetensors shard.
         #[arg(long, default_value_t = 4096)]
         shard_rows: usize,
@@ -82,6 +87,7 @@ pub fn run(cmd: DatasetCommand) -> Result<ExitCode> {
         legs,
         test_fraction,
         shard_rows,
+        samp_txt,
         motions,
         furniture,
         swap_probability,
@@ -123,6 +129,9 @@ pub fn run(cmd: DatasetCommand) -> Result<ExitCode> {
                 if ours {
                     std::fs::remove_file(e.path())?;
                 }
+                if name == "samp_txt" {
+                    std::fs::remove_dir_all(e.path())?;
+                }
             }
         }
     }
@@ -155,7 +164,10 @@ pub fn run(cmd: DatasetCommand) -> Result<ExitCode> {
         &out,
         &config,
         &output,
-        shard_rows,
+        &hsi_motionnet::dataset::export::ExportOptions {
+            rows_per_shard: shard_rows,
+            samp_txt,
+        },
         json!({
             "command": std::env::args().collect::<Vec<_>>().join(" "),
             "skipped_targets": skipped,

@@ -4,7 +4,7 @@
 
 use hsi_core::body::{BodyModel, BodyShape};
 use hsi_core::motion::MotionClip;
-use hsi_motionnet::dataset::export::export;
+use hsi_motionnet::dataset::export::{ExportOptions, export};
 use hsi_motionnet::dataset::generate::*;
 use hsi_motionnet::dataset::rooms::{FurniturePool, swap_furniture};
 use hsi_motionnet::dataset::{ClipLibrary, Phase};
@@ -161,7 +161,23 @@ fn the_export_writes_what_metadata_says_and_keeps_test_objects_out_of_training()
     .unwrap();
     let dir = std::env::temp_dir().join(format!("hsi-dataset-test-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let report = export(&rooms, &cfg, &dir, 1000, serde_json::json!({})).unwrap();
+    let options = ExportOptions {
+        rows_per_shard: 1000,
+        samp_txt: true,
+    };
+    let report = export(&rooms, &cfg, &dir, &options, serde_json::json!({})).unwrap();
+    // SAMP_Training's text layout: 647 + 2048 input columns, 647 output columns, a sequence
+    // id per row, and mean/std rows.
+    let input = std::fs::read_to_string(dir.join("samp_txt/train/Input.txt")).unwrap();
+    let first = input.lines().next().unwrap();
+    assert_eq!(first.split(' ').count(), STATE_DIM + VOXEL_DIM);
+    assert_eq!(input.lines().count(), report.rows[0]);
+    let output = std::fs::read_to_string(dir.join("samp_txt/test/Output.txt")).unwrap();
+    assert_eq!(output.lines().count(), report.rows[1]);
+    assert_eq!(output.lines().next().unwrap().split(' ').count(), STATE_DIM);
+    let norm = std::fs::read_to_string(dir.join("samp_txt/test/InputNorm.txt")).unwrap();
+    assert_eq!(norm.lines().count(), 2);
+    assert!(!dir.join("samp_txt/train/Input.txt.tmp").exists());
     let meta: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("metadata.json")).unwrap()).unwrap();
     assert_eq!(meta["layout"]["state_dim"], 647);

@@ -150,6 +150,97 @@ impl ShardWriter {
     }
 }
 
+/// What to write besides the safetensors shards.
+#[derive(Debug, Clone, Copy)]
+pub struct ExportOptions {
+    pub rows_per_shard: usize,
+    /// Also write SAMP_Training's text layout (`samp_txt/{train,test}/Input.txt`, `Output.txt`,
+    /// `Sequences.txt`, `InputNorm.txt`, `OutputNorm.txt`; space-separated, 5 decimals), so the
+    /// original training code reads this data unchanged. About 8 bytes per value.
+    pub samp_txt: bool,
+}
+
+impl Default for ExportOptions {
+    fn default() -> Self {
+        ExportOptions {
+            rows_per_shard: 4096,
+            samp_txt: false,
+        }
+    }
+}
+
+/// SAMP_Training's text files of one split, written to temporary names and renamed at the end.
+struct TxtWriter {
+    dir: PathBuf,
+    input: std::io::BufWriter<std::fs::File>,
+    output: std::io::BufWriter<std::fs::File>,
+    sequences: std::io::BufWriter<std::fs::File>,
+}
+
+fn create(path: &Path) -> Result<std::io::BufWriter<std::fs::File>> {
+    let f = std::fs::File::create(path).map_err(|e| io_err(path, e))?;
+    Ok(std::io::BufWriter::with_capacity(1 << 20, f))
+}
+
+fn write_row(w: &mut impl std::io::Write, parts: &[&[f32]], path: &Path) -> Result<()> {
+    let mut first = true;
+    for part in parts {
+        for v in *part {
+            let sep = if first { "" } else { " " };
+            first = false;
+            write!(w, "{sep}{v:.5}").map_err(|e| io_err(path, e))?;
+        }
+    }
+    writeln!(w).map_err(|e| io_err(path, e))
+}
+
+impl TxtWriter {
+    fn new(dir: &Path) -> Result<TxtWriter> {
+        std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
+        Ok(TxtWriter {
+            dir: dir.to_path_buf(),
+            input: create(&dir.join("Input.txt.tmp"))?,
+            output: create(&dir.join("Output.txt.tmp"))?,
+            sequences: create(&dir.join("Sequences.txt.tmp"))?,
+        })
+    }
+
+    fn push(&mut self, x: &[f32], y: &[f32], i: &[f32], sequence: u32) -> Result<()> {
+        use std::io::Write as _;
+        write_row(&mut self.input, &[x, i], &self.dir.join("Input.txt"))?;
+        write_row(&mut self.output, &[y], &self.dir.join("Output.txt"))?;
+        writeln!(self.sequences, "{sequence}")
+            .map_err(|e| io_err(&self.dir.join("Sequences.txt"), e))
+    }
+
+    fn finish(self, input_norm: &[&[f32]; 2], output_norm: &[&[f32]; 2]) -> Result<()> {
+        use std::io::Write as _;
+        for (mut w, name) in [
+            (self.input, "Input.txt"),
+            (self.output, "Output.txt"),
+            (self.sequences, "Sequences.txt"),
+        ] {
+            let path = self.dir.join(name);
+            w.flush().map_err(|e| io_err(&path, e))?;
+            drop(w);
+            std::fs::rename(self.dir.join(format!("{name}.tmp")), &path)
+                .map_err(|e| io_err(&path, e))?;
+        }
+        for (rows, name) in [
+            (input_norm, "InputNorm.txt"),
+            (output_norm, "OutputNorm.txt"),
+        ] {
+            let path = self.dir.join(name);
+            let mut text = Vec::new();
+            for r in rows.iter() {
+                write_row(&mut text, &[r], &path)?;
+            }
+            write_atomic(&path, &text)?;
+        }
+        Ok(())
+    }
+}
+
 /// Distribution summary of a metric.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct Summary {
@@ -241,10 +332,19 @@ pub fn export(
     rooms: &[RoomOutput],
     config: &DatasetConfig,
     dir: &Path,
-    rows_per_shard: usize,
+    options: &ExportOptions,
     extra: serde_json::Value,
 ) -> Result<ExportReport> {
+    let rows_per_shard = options.rows_per_shard;
     std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
+    let mut txt = if options.samp_txt {
+        Some([
+            TxtWriter::new(&dir.join("samp_txt/train"))?,
+            TxtWriter::new(&dir.join("samp_txt/test"))?,
+        ])
+    } else {
+        None
+    };
     let norm_dir = dir.join("norm_data");
     for sub in ["MotionNet", "GoalNet"] {
         let d = norm_dir.join(sub);
@@ -355,6 +455,9 @@ pub fn export(
                     .unwrap_or(0);
                 minutes[split][a] += 1.0 / (super::compose::FPS * 60.0);
                 writers[split].push(&x, &y, &cells, seq_id, i as u32)?;
+                if let Some(t) = &mut txt {
+                    t[split].push(&x, &y, &cells, seq_id)?;
+                }
                 rows += 1;
             }
             if let (Some(c), Some(label)) = (&s.cuboid, s.goal_net) {
@@ -410,6 +513,14 @@ pub fn export(
     let (x1m, x1s) = sx.mean_std();
     let (x2m, x2s) = si.mean_std();
     let (ym, ys) = sy.mean_std();
+    if let Some(t) = txt {
+        // SAMP_Training reads the training split's statistics in both folders.
+        let input_mean: Vec<f32> = x1m.iter().chain(&x2m).copied().collect();
+        let input_std: Vec<f32> = x1s.iter().chain(&x2s).copied().collect();
+        for w in t {
+            w.finish(&[&input_mean, &input_std], &[&ym, &ys])?;
+        }
+    }
     let (gxm, gxs) = gx.mean_std();
     let (gym, gys) = gy.mean_std();
     let norm = to_bytes(
