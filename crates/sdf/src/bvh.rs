@@ -436,11 +436,19 @@ impl SceneBvh {
             let dy = (w.min[1] - qy).max(qy - w.max[1]).max(Vec4::ZERO);
             let dz = (w.min[2] - qz).max(qz - w.max[2]).max(Vec4::ZERO);
             let lane_d2 = (dx * dx + dy * dy + dz * dz).to_array();
+            // Ties (the query inside several boxes, common on flat, finely meshed floors)
+            // are broken by the distance to the box centre.
+            let (cx, cy, cz) = (
+                (w.min[0] + w.max[0]) * 0.5 - qx,
+                (w.min[1] + w.max[1]) * 0.5 - qy,
+                (w.min[2] + w.max[2]) * 0.5 - qz,
+            );
+            let key = (Vec4::from(lane_d2) + (cx * cx + cy * cy + cz * cz) * 1e-3).to_array();
             // Lanes nearest first.
             let mut order = [0usize, 1, 2, 3];
             // A five-comparator sorting network for four lanes.
             for (a, b) in [(0, 1), (2, 3), (0, 2), (1, 3), (1, 2)] {
-                if lane_d2[order[b]] < lane_d2[order[a]] {
+                if key[order[b]] < key[order[a]] {
                     order.swap(a, b);
                 }
             }
