@@ -206,6 +206,14 @@ impl MotionClip {
 
 /// World joint positions of `pose` on a skeleton with rest joints `rest` (rigid FK).
 pub fn joint_positions(rest: &[Vec3; JOINT_COUNT], pose: &Pose) -> [Vec3; JOINT_COUNT] {
+    world_joints(rest, pose).0
+}
+
+/// World positions and rotations of every joint of `pose` on rest joints `rest` (rigid FK).
+pub fn world_joints(
+    rest: &[Vec3; JOINT_COUNT],
+    pose: &Pose,
+) -> ([Vec3; JOINT_COUNT], [Quat; JOINT_COUNT]) {
     let mut rot = [Quat::IDENTITY; JOINT_COUNT];
     let mut pos = [Vec3::ZERO; JOINT_COUNT];
     for j in 0..JOINT_COUNT {
@@ -221,7 +229,7 @@ pub fn joint_positions(rest: &[Vec3; JOINT_COUNT], pose: &Pose) -> [Vec3; JOINT_
             }
         }
     }
-    pos
+    (pos, rot)
 }
 
 /// Contact flags from joint heights and speeds: a foot or hand is in contact when it is

@@ -21,29 +21,8 @@ pub struct CharacterFrame {
     pub goal_action: [f32; ACTION_COUNT],
 }
 
-/// World positions and rotations of every joint of `pose` on rest joints `rest` (rigid FK).
-pub fn world_joints(
-    rest: &[Vec3; JOINT_COUNT],
-    pose: &hsi_core::motion::Pose,
-) -> ([Vec3; JOINT_COUNT], [Quat; JOINT_COUNT]) {
-    use hsi_core::skeleton::PARENTS;
-    let mut rot = [Quat::IDENTITY; JOINT_COUNT];
-    let mut pos = [Vec3::ZERO; JOINT_COUNT];
-    for j in 0..JOINT_COUNT {
-        match PARENTS[j] {
-            p if p < 0 => {
-                rot[j] = pose.rotations[j];
-                pos[j] = pose.root_translation + rest[j];
-            }
-            p => {
-                let p = p as usize;
-                rot[j] = rot[p] * pose.rotations[j];
-                pos[j] = pos[p] + rot[p] * (rest[j] - rest[p]);
-            }
-        }
-    }
-    (pos, rot)
-}
+/// Rigid FK of a pose: world positions and rotations of every joint.
+pub use hsi_core::motion::world_joints;
 
 /// A yaw-only frame on the floor: origin and horizontal unit forward (+Z of the frame).
 #[derive(Debug, Clone, Copy, PartialEq)]
