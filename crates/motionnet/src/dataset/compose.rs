@@ -64,6 +64,23 @@ pub enum Phase {
     GetUp,
 }
 
+impl Phase {
+    /// The phase's name as `metadata.json` writes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Idle => "idle",
+            Phase::Locomotion => "locomotion",
+            Phase::Turn => "turn",
+            Phase::SitEnter => "sit_enter",
+            Phase::Seated => "seated",
+            Phase::SitExit => "sit_exit",
+            Phase::LieDown => "lie_down",
+            Phase::Lying => "lying",
+            Phase::GetUp => "get_up",
+        }
+    }
+}
+
 /// Where the character is heading and what it will do there.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Goal {
@@ -202,7 +219,7 @@ impl Polyline {
 pub struct Composer<'a, R: Rng> {
     lib: &'a ClipLibrary,
     rig: BodyRig,
-    rng: &'a mut R,
+    rng: R,
     /// Floor position (y = 0) and heading of the character.
     pub position: Vec3,
     pub heading: f32,
@@ -221,8 +238,6 @@ pub struct Composer<'a, R: Rng> {
     fade: Option<(Pose, usize, usize)>,
     /// Where the last lie put the pelvis target (the anchor, slid clear of a headboard).
     pub lying_at: Option<Vec3>,
-    /// The object's distance while lying (arms are laid on the surface).
-    lying_distance: Option<&'a dyn Fn(Vec3) -> f32>,
 }
 
 /// Frames of the crossfade between segments that do not join by construction.
@@ -257,13 +272,7 @@ fn stance_spread(rest: &[Vec3; JOINT_COUNT], c: &SourceClip) -> f32 {
 }
 
 impl<'a, R: Rng> Composer<'a, R> {
-    pub fn new(
-        lib: &'a ClipLibrary,
-        rig: BodyRig,
-        rng: &'a mut R,
-        start: Vec3,
-        heading: f32,
-    ) -> Self {
+    pub fn new(lib: &'a ClipLibrary, rig: BodyRig, mut rng: R, start: Vec3, heading: f32) -> Self {
         let idle_style = rng.random_range(0..lib.idle.len());
         let walk_style = rng.random_range(0..lib.walk.len());
         let cycle = rng.random_range(0.0..1.0);
@@ -288,7 +297,6 @@ impl<'a, R: Rng> Composer<'a, R> {
             narrow_idle,
             fade: None,
             lying_at: None,
-            lying_distance: None,
             goal: Goal {
                 position: Vec3::new(start.x, 0.0, start.z),
                 forward: forward(heading),
@@ -655,19 +663,15 @@ impl<'a, R: Rng> Composer<'a, R> {
         let to_seat = seat.pelvis - (natural_end.root_translation + self.rig.rest[0]);
         let delta =
             to_seat + self.seat_adjustment(idle, origin, heading, to_seat, distance, clearance);
-        let frames = (d * FPS).round() as usize;
-        for k in 0..=frames {
-            let t = k as f32 / FPS;
-            let pose = self.seated_pose(
-                enter,
-                t,
-                origin,
-                heading,
-                delta * smoothstep(t / d),
-                distance,
-            );
-            self.emit(pose, SIT, Phase::SitEnter);
-        }
+        let place = (origin, heading, delta);
+        self.play_transition(
+            enter,
+            0,
+            place,
+            &|u| smoothstep(u),
+            distance,
+            Phase::SitEnter,
+        );
         // Whole cycles, so the exit starts where the loop (and the enter clip) ends.
         let cycle = idle.clip.duration_s().max(0.1);
         let seated_s = (seated_s / cycle).round().max(1.0) * cycle;
@@ -717,6 +721,26 @@ impl<'a, R: Rng> Composer<'a, R> {
         Vec3::ZERO
     }
 
+    /// Plays a sit-family one-shot from frame `first`, placed at `place` (origin, heading,
+    /// pelvis correction) with the correction scaled by `ramp` of the clip's progress.
+    fn play_transition(
+        &mut self,
+        c: &SourceClip,
+        first: usize,
+        place: (Vec3, f32, Vec3),
+        ramp: &dyn Fn(f32) -> f32,
+        distance: &dyn Fn(Vec3) -> f32,
+        phase: Phase,
+    ) {
+        let (origin, heading, delta) = place;
+        let d = c.clip.duration_s();
+        for k in first..=(d * FPS).round() as usize {
+            let t = k as f32 / FPS;
+            let pose = self.seated_pose(c, t, origin, heading, delta * ramp(t / d), distance);
+            self.emit(pose, SIT, phase);
+        }
+    }
+
     fn stand_up(
         &mut self,
         origin: Vec3,
@@ -725,20 +749,15 @@ impl<'a, R: Rng> Composer<'a, R> {
         distance: &dyn Fn(Vec3) -> f32,
     ) {
         let exit = &self.lib.sit_exit;
-        let d = exit.clip.duration_s();
-        let frames = (d * FPS).round() as usize;
-        for k in 1..=frames {
-            let t = k as f32 / FPS;
-            let pose = self.seated_pose(
-                exit,
-                t,
-                origin,
-                heading,
-                delta * (1.0 - smoothstep(t / d)),
-                distance,
-            );
-            self.emit(pose, SIT, Phase::SitExit);
-        }
+        let place = (origin, heading, delta);
+        self.play_transition(
+            exit,
+            1,
+            place,
+            &|u| 1.0 - smoothstep(u),
+            distance,
+            Phase::SitExit,
+        );
         self.position = origin;
         self.heading = heading;
         self.speed = 0.0;
@@ -748,7 +767,14 @@ impl<'a, R: Rng> Composer<'a, R> {
     /// The lying pose at clip time `t` with the pelvis over `bed.pelvis`, the head towards
     /// `bed.head` and the body tilted (about the pelvis) to the slope from pelvis to head
     /// (a pillow), raised by `lift_m`; `mirror` lies on the other side.
-    fn lying_pose_at(&self, t: f32, bed: &LieTarget, lift_m: f32, mirror: bool) -> Pose {
+    fn lying_pose_at(
+        &self,
+        t: f32,
+        bed: &LieTarget,
+        lift_m: f32,
+        mirror: bool,
+        distance: &dyn Fn(Vec3) -> f32,
+    ) -> Pose {
         let c = if mirror {
             &self.lib.lie_mirrored
         } else {
@@ -775,18 +801,22 @@ impl<'a, R: Rng> Composer<'a, R> {
             .cross(Vec3::Y)
             .normalize_or(Vec3::X);
         p.rotations[0] = Quat::from_axis_angle(axis, -slope) * p.rotations[0];
-        if let Some(distance) = self.lying_distance {
-            self.rest_arms(&mut p, distance);
-        }
+        self.rest_arms(&mut p, distance);
         p
     }
 
     /// The lift that keeps the lying body `margin` above the surface: `clearance` gives the
     /// smallest signed distance of a posed body's vertices to the object.
-    fn lying_lift(&self, bed: &LieTarget, mirror: bool, clearance: &dyn Fn(&Pose) -> f32) -> f32 {
+    fn lying_lift(
+        &self,
+        bed: &LieTarget,
+        mirror: bool,
+        distance: &dyn Fn(Vec3) -> f32,
+        clearance: &dyn Fn(&Pose) -> f32,
+    ) -> f32 {
         let d = self.lib.lie.clip.duration_s();
         let worst = (0..4)
-            .map(|k| clearance(&self.lying_pose_at(d * k as f32 / 3.0, bed, 0.0, mirror)))
+            .map(|k| clearance(&self.lying_pose_at(d * k as f32 / 3.0, bed, 0.0, mirror, distance)))
             .fold(f32::INFINITY, f32::min);
         (0.005 - worst).max(0.0)
     }
@@ -797,6 +827,7 @@ impl<'a, R: Rng> Composer<'a, R> {
     fn lying_place(
         &self,
         bed: &LieTarget,
+        distance: &dyn Fn(Vec3) -> f32,
         clearance: &dyn Fn(&Pose) -> f32,
     ) -> (LieTarget, f32, bool) {
         let axis = Vec3::new(bed.head.x - bed.pelvis.x, 0.0, bed.head.z - bed.pelvis.z)
@@ -818,17 +849,23 @@ impl<'a, R: Rng> Composer<'a, R> {
                 head: bed.head + shift,
             };
             // Cheap first: the lift that clears the first frame, then the whole clip.
-            let first = clearance(&self.lying_pose_at(0.0, &moved, 0.0, mirror));
+            let first = clearance(&self.lying_pose_at(0.0, &moved, 0.0, mirror, distance));
             if first < -0.25 {
                 continue;
             }
-            let lift = self.lying_lift(&moved, mirror, clearance);
+            let lift = self.lying_lift(&moved, mirror, distance, clearance);
             // Within 12 mm is accepted: under the 20 mm a frame is rejected at.
-            if lift < 0.25 && clearance(&self.lying_pose_at(0.0, &moved, lift, mirror)) > -0.012 {
+            if lift < 0.25
+                && clearance(&self.lying_pose_at(0.0, &moved, lift, mirror, distance)) > -0.012
+            {
                 return (moved, lift, mirror);
             }
         }
-        (*bed, self.lying_lift(bed, false, clearance), false)
+        (
+            *bed,
+            self.lying_lift(bed, false, distance, clearance),
+            false,
+        )
     }
 
     /// Sits on the edge `seat`, lies down on `bed` for `lying_s`, gets up and stands. Returns
@@ -838,19 +875,18 @@ impl<'a, R: Rng> Composer<'a, R> {
         seat: &SeatTarget,
         bed: &LieTarget,
         lying_s: f32,
-        distance: &'a dyn Fn(Vec3) -> f32,
+        distance: &dyn Fn(Vec3) -> f32,
         clearance: &dyn Fn(&Pose) -> f32,
     ) -> Vec3 {
-        self.lying_distance = Some(distance);
         let heading = yaw_of(seat.facing);
         let origin = self.position;
         let delta = self.sit(seat, 0.8, false, distance, clearance);
         let seated = self.track.poses.last().copied().unwrap_or_default();
         let frames = (LIE_TRANSITION_S * FPS).round() as usize;
-        let (place, lift, mirror) = self.lying_place(bed, clearance);
+        let (place, lift, mirror) = self.lying_place(bed, distance, clearance);
         let bed = &place;
         self.lying_at = Some(place.pelvis);
-        let lying0 = self.lying_pose_at(0.0, bed, lift, mirror);
+        let lying0 = self.lying_pose_at(0.0, bed, lift, mirror, distance);
         // Between sitting and lying the body swings over the surface: an arc keeps it clear.
         let arc = |s: f32| Vec3::Y * (4.0 * s * (1.0 - s) * LIE_ARC_M);
         for k in 1..=frames {
@@ -861,10 +897,10 @@ impl<'a, R: Rng> Composer<'a, R> {
         }
         let n = (lying_s * FPS).round() as usize;
         for k in 1..=n {
-            let pose = self.lying_pose_at(k as f32 / FPS, bed, lift, mirror);
+            let pose = self.lying_pose_at(k as f32 / FPS, bed, lift, mirror, distance);
             self.emit(pose, LIE, Phase::Lying);
         }
-        let last = self.lying_pose_at(n as f32 / FPS, bed, lift, mirror);
+        let last = self.lying_pose_at(n as f32 / FPS, bed, lift, mirror, distance);
         for k in 1..=frames {
             let s = smoothstep(k as f32 / frames as f32);
             let mut p = last.lerp(&seated, s);
@@ -879,6 +915,16 @@ impl<'a, R: Rng> Composer<'a, R> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn phase_names_are_the_serialised_names() {
+        use Phase::*;
+        for p in [
+            Idle, Locomotion, Turn, SitEnter, Seated, SitExit, LieDown, Lying, GetUp,
+        ] {
+            assert_eq!(serde_json::to_value(p).ok(), Some(p.name().into()));
+        }
+    }
 
     #[test]
     fn the_polyline_projects_and_walks_its_arc_length() {

@@ -282,7 +282,7 @@ pub struct Quality {
     pub rejected_frames: usize,
     /// Per phase (walk, turn, sit_enter, seated, ...): checked frames, share over the limit,
     /// mean depth.
-    pub penetration_by_phase: std::collections::BTreeMap<String, PhaseQuality>,
+    pub penetration_by_phase: std::collections::BTreeMap<&'static str, PhaseQuality>,
 }
 
 #[derive(Debug, Clone, Default, Serialize)]
@@ -368,7 +368,7 @@ pub fn export(
     let (mut pen, mut skate, mut sit_err, mut lie_err) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut rejected = 0usize;
-    let mut by_phase: std::collections::BTreeMap<String, PhaseQuality> = Default::default();
+    let mut by_phase: std::collections::BTreeMap<&'static str, PhaseQuality> = Default::default();
     let mut frames_composed = 0usize;
     let mut x = [0.0f32; STATE_DIM];
     let mut y = [0.0f32; STATE_DIM];
@@ -391,11 +391,7 @@ pub fn export(
             for i in 0..n {
                 if s.checked[i] {
                     pen.push(s.penetration_m[i]);
-                    let name = serde_json::to_value(s.track.phase[i])
-                        .ok()
-                        .and_then(|v| v.as_str().map(str::to_string))
-                        .unwrap_or_default();
-                    let e = by_phase.entry(name).or_default();
+                    let e = by_phase.entry(s.track.phase[i].name()).or_default();
                     e.frames += 1;
                     e.mean_m += s.penetration_m[i];
                     if s.penetration_m[i] > config.max_penetration_m {

@@ -66,7 +66,8 @@ impl ClipLibrary {
             }
             Ok(SourceClip::new(c.clone()))
         };
-        let with_mirrors = |names: &[&str]| -> Result<Vec<SourceClip>> {
+        // The clips among `names` that exist, each with its mirror image.
+        let with_mirrors = |names: &[&str]| -> Vec<SourceClip> {
             let mut out = Vec::new();
             for n in names {
                 if let Ok(c) = find(n) {
@@ -74,13 +75,13 @@ impl ClipLibrary {
                     out.push(c);
                 }
             }
-            Ok(out)
+            out
         };
         for name in REQUIRED_CLIPS {
             find(name)?;
         }
         let run = find("sprint").or_else(|_| find("jog"))?;
-        let walk = with_mirrors(&["walk", "walk_formal"])?;
+        let walk = with_mirrors(&["walk", "walk_formal"]);
         for w in walk.iter().chain([&run]) {
             if w.speed_m_s() < 0.3 {
                 return Err(MotionNetError::Library(format!(
@@ -90,15 +91,16 @@ impl ClipLibrary {
                 )));
             }
         }
+        let lie = find("lie")?;
         Ok(ClipLibrary {
-            idle: with_mirrors(&["idle", "idle_talk", "idle_listen"])?,
+            idle: with_mirrors(&["idle", "idle_talk", "idle_listen"]),
             walk,
             run,
             sit_enter: find("sit_enter")?,
-            sit_idle: with_mirrors(&["sit_idle", "sit_talk"])?,
+            sit_idle: with_mirrors(&["sit_idle", "sit_talk"]),
             sit_exit: find("sit_exit")?,
-            lie: find("lie")?,
-            lie_mirrored: SourceClip::new(find("lie")?.clip.mirrored()),
+            lie_mirrored: SourceClip::new(lie.clip.mirrored()),
+            lie,
         })
     }
 

@@ -259,7 +259,7 @@ fn flat(p: Vec3) -> Vec3 {
     Vec3::new(p.x, 0.0, p.z)
 }
 
-impl Director<'_> {
+impl<'a> Director<'a> {
     fn path(&mut self, from: Vec3, to: Vec3) -> Option<Vec<Vec3>> {
         let mut path = Path::default();
         self.query
@@ -282,6 +282,12 @@ impl Director<'_> {
         };
         c.follow(&points, speed, stop, 60.0);
         flat(c.position).distance(flat(to)) < 0.25
+    }
+
+    /// A composer starting at `start` with a random heading, on its own seeded stream.
+    fn composer(&self, rng: &mut impl Rng, start: Vec3) -> Composer<'a, rand_chacha::ChaCha8Rng> {
+        let own = rand_chacha::ChaCha8Rng::seed_from_u64(rng.random());
+        Composer::new(self.lib, self.rig, own, start, rng.random_range(-3.1..3.1))
     }
 
     fn start_point(&self, rng: &mut impl Rng, away_from: Vec3, min_m: f32) -> Option<Vec3> {
@@ -336,27 +342,16 @@ impl Director<'_> {
         };
         let center = o.world_aabb().center();
         let start = self.start_point(rng, center, 2.0)?;
-        let mut crng = rand_chacha::ChaCha8Rng::seed_from_u64(rng.random());
-        let mut c = Composer::new(
-            self.lib,
-            self.rig,
-            &mut crng,
-            start,
-            rng.random_range(-3.1..3.1),
-        );
+        let mut c = self.composer(rng, start);
         let origin = c.clear_sit_origin(&seat, distance);
         // The reachable stand point nearest where the sit starts.
-        let anchor = if lie {
-            Anchor::Lie {
-                pelvis: bed.map(|b| b.pelvis).unwrap_or(pelvis),
-                head: bed.map(|b| b.head).unwrap_or(pelvis),
-            }
-        } else {
-            Anchor::Sit { pelvis, facing }
-        };
         let mut stands: Vec<Vec3> = Anchor::Sit { pelvis, facing }.stand_points();
-        if lie {
-            stands.extend(anchor.stand_points());
+        if let Some(b) = bed {
+            let lie = Anchor::Lie {
+                pelvis: b.pelvis,
+                head: b.head,
+            };
+            stands.extend(lie.stand_points());
         }
         stands.sort_by(|a, b| a.distance(origin).total_cmp(&b.distance(origin)));
         let stand = stands.into_iter().find(|s| {
@@ -423,14 +418,7 @@ impl Director<'_> {
     /// turns and speed changes.
     pub fn locomotion(&mut self, rng: &mut impl Rng, legs: usize) -> Option<Track> {
         let start = self.floor.sample(rng)?;
-        let mut crng = rand_chacha::ChaCha8Rng::seed_from_u64(rng.random());
-        let mut c = Composer::new(
-            self.lib,
-            self.rig,
-            &mut crng,
-            start,
-            rng.random_range(-3.1..3.1),
-        );
+        let mut c = self.composer(rng, start);
         c.idle(rng.random_range(0.5..2.0));
         for _ in 0..legs {
             let run = rng.random_bool(0.5);
