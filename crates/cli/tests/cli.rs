@@ -12,6 +12,17 @@ fn hsi(args: &[&str]) -> Output {
         .unwrap()
 }
 
+/// Runs `hsi` and fails the test with its stderr unless it succeeds.
+fn hsi_ok(args: &[&str]) -> Output {
+    let out = hsi(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("hsi-cli-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
@@ -19,12 +30,7 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 fn info_json(path: &Path) -> serde_json::Value {
-    let out = hsi(&["scene", "info", path.to_str().unwrap(), "--json"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = hsi_ok(&["scene", "info", path.to_str().unwrap(), "--json"]);
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
@@ -48,7 +54,7 @@ fn gen_export_info_roundtrip_keeps_objects_and_categories() {
     let json = d.join("room.json");
     let glb = d.join("room.glb");
     for kind in ["living", "bedroom", "office", "cluttered"] {
-        let out = hsi(&[
+        hsi_ok(&[
             "scene",
             "gen",
             "--kind",
@@ -58,23 +64,13 @@ fn gen_export_info_roundtrip_keeps_objects_and_categories() {
             "-o",
             json.to_str().unwrap(),
         ]);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let out = hsi(&[
+        hsi_ok(&[
             "scene",
             "export",
             json.to_str().unwrap(),
             "-o",
             glb.to_str().unwrap(),
         ]);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
         let a = info_json(&json);
         let b = info_json(&glb);
         assert_eq!(objects(&a), objects(&b), "{kind}");
@@ -129,12 +125,7 @@ fn check_passes_on_generated_rooms() {
 fn plan_writes_a_png() {
     let d = tmp("plan");
     let png = d.join("plan.png");
-    let out = hsi(&["scene", "plan", "-o", png.to_str().unwrap()]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    hsi_ok(&["scene", "plan", "-o", png.to_str().unwrap()]);
     let bytes = std::fs::read(&png).unwrap();
     assert_eq!(&bytes[1..4], b"PNG");
 }
@@ -248,7 +239,7 @@ fn sdf_bake_query_slice_work_and_agree_with_exact() {
         scene.to_str().unwrap(),
     ]);
     assert!(out.status.success());
-    let out = hsi(&[
+    let out = hsi_ok(&[
         "sdf",
         "bake",
         scene.to_str().unwrap(),
@@ -257,11 +248,6 @@ fn sdf_bake_query_slice_work_and_agree_with_exact() {
         "-o",
         sdf.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     assert!(
         String::from_utf8_lossy(&out.stderr).contains("band"),
         "timings line"
@@ -272,7 +258,7 @@ fn sdf_bake_query_slice_work_and_agree_with_exact() {
         "0.1,0.5,0.2\n0.0,-0.01,0.0\n# comment\n1.0,1.2,-0.5\n",
     )
     .unwrap();
-    let grid = hsi(&[
+    let grid = hsi_ok(&[
         "sdf",
         "query",
         sdf.to_str().unwrap(),
@@ -280,11 +266,6 @@ fn sdf_bake_query_slice_work_and_agree_with_exact() {
         pts.to_str().unwrap(),
         "--json",
     ]);
-    assert!(
-        grid.status.success(),
-        "{}",
-        String::from_utf8_lossy(&grid.stderr)
-    );
     let exact = hsi(&[
         "sdf",
         "query",
@@ -310,7 +291,7 @@ fn sdf_bake_query_slice_work_and_agree_with_exact() {
     // Inside the floor slab is negative.
     assert!(e["distance"][1].as_f64().unwrap() < 0.0);
     let png = d.join("slice.png");
-    let out = hsi(&[
+    hsi_ok(&[
         "sdf",
         "slice",
         sdf.to_str().unwrap(),
@@ -321,11 +302,6 @@ fn sdf_bake_query_slice_work_and_agree_with_exact() {
         "-o",
         png.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
     // PROX's pair of files.
     let prox = d.join("prox.json");
@@ -422,7 +398,7 @@ fn sdf_bad_input_gets_one_line_errors() {
 fn navmesh_bake_export_path_and_plan() {
     let d = tmp("navmesh");
     let nav = d.join("nav.bin");
-    let out = hsi(&[
+    let out = hsi_ok(&[
         "navmesh",
         "bake",
         "../../assets/scenes/default_living.json",
@@ -430,11 +406,6 @@ fn navmesh_bake_export_path_and_plan() {
         nav.to_str().unwrap(),
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let stages: Vec<&str> = report["stages"]
         .as_array()
@@ -463,7 +434,7 @@ fn navmesh_bake_export_path_and_plan() {
     );
 
     let path = |from: &str, to: &str| -> serde_json::Value {
-        let out = hsi(&[
+        let out = hsi_ok(&[
             "navmesh",
             "path",
             nav.to_str().unwrap(),
@@ -473,11 +444,6 @@ fn navmesh_bake_export_path_and_plan() {
             to,
             "--json",
         ]);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
         serde_json::from_slice(&out.stdout).unwrap()
     };
     let found = path("-1.5,0,-1", "1.5,0,1.5");
@@ -492,7 +458,7 @@ fn navmesh_bake_export_path_and_plan() {
     assert_eq!(off["reason"], "goal_off_mesh");
 
     let png = d.join("nav.png");
-    let out = hsi(&[
+    hsi_ok(&[
         "scene",
         "plan",
         "../../assets/scenes/default_living.json",
@@ -502,11 +468,6 @@ fn navmesh_bake_export_path_and_plan() {
         "-o",
         png.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
     std::fs::remove_dir_all(&d).unwrap();
 }
@@ -602,19 +563,14 @@ fn navmesh_bad_input_gets_one_line_errors() {
 
 #[test]
 fn body_info_and_render() {
-    let out = hsi(&["body", "info", "--json"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = hsi_ok(&["body", "info", "--json"]);
     let info: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(info["vertices"], 13718);
     assert_eq!(info["joints"].as_array().unwrap().len(), 22);
     assert_eq!(info["keypoints"].as_array().unwrap().len(), 23);
     let d = tmp("body");
     let png = d.join("body.png");
-    let out = hsi(&[
+    hsi_ok(&[
         "body",
         "render",
         "--parts",
@@ -623,11 +579,6 @@ fn body_info_and_render() {
         "-o",
         png.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
     let out = hsi(&[
         "body",
@@ -652,18 +603,13 @@ fn motion_info_and_sheet_on_a_deepmimic_clip() {
         eprintln!("SKIP: {} not found", data.display());
         return;
     }
-    let out = hsi(&["motion", "info", data.to_str().unwrap(), "--json"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = hsi_ok(&["motion", "info", data.to_str().unwrap(), "--json"]);
     let info: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(info["clips"][0]["name"], "walk");
     assert_eq!(info["clips"][0]["frames"], 39);
     let d = tmp("motion");
     let png = d.join("walk.png");
-    let out = hsi(&[
+    hsi_ok(&[
         "motion",
         "sheet",
         data.to_str().unwrap(),
@@ -674,11 +620,6 @@ fn motion_info_and_sheet_on_a_deepmimic_clip() {
         "-o",
         png.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     // Bad input: not JSON, wrong frame width, unknown format.
     let junk = d.join("junk.txt");
     std::fs::write(&junk, "{\"Loop\": \"wrap\", \"Frames\": [[0.03, 1, 2]]}").unwrap();
@@ -701,7 +642,7 @@ fn motion_export_writes_a_skinned_glb_of_a_mesh2motion_clip() {
     }
     let d = tmp("motion-export");
     let glb = d.join("walk.glb");
-    let out = hsi(&[
+    hsi_ok(&[
         "motion",
         "export",
         data.to_str().unwrap(),
@@ -712,11 +653,6 @@ fn motion_export_writes_a_skinned_glb_of_a_mesh2motion_clip() {
         "-o",
         glb.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let bytes = std::fs::read(&glb).unwrap();
     assert_eq!(&bytes[..4], b"glTF");
     // The JSON chunk names the skin, the animation and the 22 joints.
@@ -753,7 +689,7 @@ fn dataset_samp_exports_samps_layout_and_reads_in_python() {
     let dir = tmp("dataset");
     let out_dir = dir.join("samp");
     let sheet = dir.join("sheet.png");
-    let out = hsi(&[
+    let out = hsi_ok(&[
         "dataset",
         "samp",
         "--rooms",
@@ -770,11 +706,6 @@ fn dataset_samp_exports_samps_layout_and_reads_in_python() {
         sheet.to_str().unwrap(),
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let rows = &report["report"]["rows"];
     assert!(
