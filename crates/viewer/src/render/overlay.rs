@@ -42,37 +42,26 @@ impl Overlay {
 
     /// A horizontal circle.
     pub fn circle(&mut self, centre: Vec3, radius: f32, color: [f32; 3], on_top: bool) {
-        let n = 24;
-        for k in 0..n {
-            let (a0, a1) = (
-                k as f32 / n as f32 * std::f32::consts::TAU,
-                (k + 1) as f32 / n as f32 * std::f32::consts::TAU,
-            );
-            let p = |a: f32| centre + Vec3::new(a.cos(), 0.0, a.sin()) * radius;
-            self.line(p(a0), p(a1), color, on_top);
-        }
+        self.ring(centre, Vec3::X * radius, Vec3::Z * radius, color, on_top);
     }
 
     /// A wire sphere (three great circles).
     pub fn sphere(&mut self, centre: Vec3, radius: f32, color: [f32; 3], on_top: bool) {
+        let (x, y, z) = (Vec3::X * radius, Vec3::Y * radius, Vec3::Z * radius);
+        for (u, v) in [(x, y), (y, z), (x, z)] {
+            self.ring(centre, u, v, color, on_top);
+        }
+    }
+
+    /// The ellipse `centre + u cos a + v sin a`, in 24 segments.
+    fn ring(&mut self, centre: Vec3, u: Vec3, v: Vec3, color: [f32; 3], on_top: bool) {
         let n = 24;
+        let p = |k: usize| {
+            let a = k as f32 / n as f32 * std::f32::consts::TAU;
+            centre + u * a.cos() + v * a.sin()
+        };
         for k in 0..n {
-            let (a0, a1) = (
-                k as f32 / n as f32 * std::f32::consts::TAU,
-                (k + 1) as f32 / n as f32 * std::f32::consts::TAU,
-            );
-            for f in [
-                |a: f32| Vec3::new(a.cos(), a.sin(), 0.0),
-                |a: f32| Vec3::new(0.0, a.cos(), a.sin()),
-                |a: f32| Vec3::new(a.cos(), 0.0, a.sin()),
-            ] {
-                self.line(
-                    centre + f(a0) * radius,
-                    centre + f(a1) * radius,
-                    color,
-                    on_top,
-                );
-            }
+            self.line(p(k), p(k + 1), color, on_top);
         }
     }
 
