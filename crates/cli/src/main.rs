@@ -2,6 +2,7 @@
 
 mod body_cmd;
 mod dataset_cmd;
+mod eval_cmd;
 mod motion_cmd;
 mod navmesh_cmd;
 mod plan;
@@ -38,6 +39,9 @@ enum Command {
     Motion(motion_cmd::MotionCommand),
     #[command(subcommand)]
     Dataset(dataset_cmd::DatasetCommand),
+    /// Evaluate controllers in generated rooms (success rates, errors, penetration, diversity).
+    #[command(subcommand)]
+    Eval(eval_cmd::EvalCommand),
 }
 
 fn main() -> ExitCode {
@@ -49,6 +53,7 @@ fn main() -> ExitCode {
         Command::Body(cmd) => body_cmd::run(cmd),
         Command::Motion(cmd) => motion_cmd::run(cmd),
         Command::Dataset(cmd) => dataset_cmd::run(cmd),
+        Command::Eval(cmd) => eval_cmd::run(cmd),
     };
     match result {
         Ok(code) => code,

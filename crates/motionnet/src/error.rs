@@ -1,4 +1,4 @@
-//! Typed errors of the SAMP codec, dataset composer and exporter.
+//! Typed errors of the SAMP codec, dataset composer, exporter, models and controller.
 
 use std::path::PathBuf;
 
@@ -28,6 +28,12 @@ pub enum MotionNetError {
     Library(String),
     #[error("{path}: {reason}")]
     File { path: PathBuf, reason: String },
+    #[error("ONNX Runtime: {0}")]
+    Runtime(String),
+    #[error("model {model}: {reason}")]
+    Model { model: String, reason: String },
+    #[error("controller: {0}")]
+    Controller(String),
     #[error(transparent)]
     Core(#[from] hsi_core::HsiError),
     #[error(transparent)]

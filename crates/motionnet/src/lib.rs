@@ -1,12 +1,14 @@
 //! SAMP in Rust: the feature codec ([`features`]: MotionNet's 647-D state and the 2048-D
-//! interaction cuboid, exactly SAMP's layout) and the open training-data composer
-//! ([`dataset`]).
-//!
-//! MotionNet/GoalNet inference and the controller arrive with the SAMP runtime issue.
+//! interaction cuboid, exactly SAMP's layout), the open training-data composer
+//! ([`dataset`]), MotionNet/GoalNet inference through ONNX Runtime ([`runtime`]) and the
+//! character controller that drives many characters with them ([`controller`]).
 
+pub mod controller;
 pub mod dataset;
 pub mod error;
+pub mod eval;
 pub mod features;
+pub mod runtime;
 
 pub use error::{MotionNetError, Result};
 

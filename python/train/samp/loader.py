@@ -109,13 +109,21 @@ class SampExport:
         name = self.shards(split)[shard]
         return read_safetensors(os.path.join(self.folder, name))["sequence"][1]
 
+    def frame_ids(self, split, shard):
+        """Frame index of each row within its sequence (rows over the penetration limit are
+        dropped, so consecutive rows are not always consecutive frames)."""
+        name = self.shards(split)[shard]
+        return read_safetensors(os.path.join(self.folder, name))["frame"][1]
+
     def windows(self, split, length=60):
-        """(shard, first row) of each non-overlapping run of `length` rows whose first and
-        last rows belong to the same sequence (SAMP_Training's roll-out windows)."""
+        """(shard, first row) of each non-overlapping run of `length` rows that are consecutive
+        frames of one sequence (SAMP_Training's roll-out windows)."""
         for k in range(len(self.shards(split))):
             seq = list(self.sequence_ids(split, k))
+            frame = list(self.frame_ids(split, k))
             for start in range(0, len(seq) - length + 1, length):
-                if seq[start] == seq[start + length - 1]:
+                end = start + length - 1
+                if seq[start] == seq[end] and frame[end] - frame[start] == length - 1:
                     yield k, start
 
     def goalnet(self, split):

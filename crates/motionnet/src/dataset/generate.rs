@@ -201,7 +201,7 @@ fn split_of(config: &DatasetConfig, parts: &[u64]) -> Split {
 }
 
 /// The SDF of one object alone (over its box plus 0.15 m), at about `voxel_m`.
-fn object_sdf(scene: &Scene, object: usize, voxel_m: f32) -> Result<SdfGrid> {
+pub fn object_sdf(scene: &Scene, object: usize, voxel_m: f32) -> Result<SdfGrid> {
     let o = &scene.objects()[object];
     let mut only = Scene::new(o.name.clone());
     only.add(
