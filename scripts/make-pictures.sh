@@ -29,5 +29,9 @@ if [ -d "$dm" ]; then
 else
   echo "SKIP motion sheets: $dm not found"
 fi
+# SAMP: root trajectories of the shipped controller's evaluation (100 trials each).
+for task in sit lie locomotion; do
+  $hsi eval samp --task "$task" --trials 100 --seed 0 --plot "docs/img/samp_eval_$task.png" >/dev/null
+done
 rm -rf "$tmp"
 echo "pictures written to docs/img"

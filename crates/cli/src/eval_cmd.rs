@@ -27,10 +27,13 @@ pub enum EvalCommand {
     /// Evaluate the SAMP controller in generated rooms never used for training: goal mode to
     /// a sit or lie target (GoalNet goal, navmesh path) or a walk to a point.
     Samp {
+        /// What each trial asks: sit on a seat, lie on a bed or sofa, or walk to a point.
         #[arg(long, value_enum, default_value_t = TaskArg::Sit)]
         task: TaskArg,
+        /// Trials (4 per generated room).
         #[arg(long, default_value_t = 100)]
         trials: usize,
+        /// Seeds the rooms, starts, goals and latent samples; same seed, same report.
         #[arg(long, default_value_t = 0)]
         seed: u64,
         /// `heldout` (procedural furniture in rooms of evaluation seeds) or a folder of
@@ -55,6 +58,9 @@ pub enum EvalCommand {
         /// Also write the full report (per trial) here.
         #[arg(long)]
         output: Option<PathBuf>,
+        /// Print the summary as JSON (success_rate, execution_time_s, position_error_cm,
+        /// rotation_error_deg, penetration_frames_pct, penetration_mean_cm, foot_skating_cm,
+        /// apd, trials, seed, ...).
         #[arg(long)]
         json: bool,
     },

@@ -777,3 +777,77 @@ fn dataset_samp_exports_samps_layout_and_reads_in_python() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn eval_samp_reports_the_issue_keys_and_draws_trajectories() {
+    let d = tmp("eval-samp");
+    let png = d.join("traj.png");
+    let full = d.join("report.json");
+    let out = hsi_ok(&[
+        "eval",
+        "samp",
+        "--task",
+        "sit",
+        "--trials",
+        "3",
+        "--seed",
+        "4",
+        "--max-seconds",
+        "4",
+        "--plot",
+        png.to_str().unwrap(),
+        "--output",
+        full.to_str().unwrap(),
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "success_rate",
+        "execution_time_s",
+        "position_error_cm",
+        "rotation_error_deg",
+        "penetration_frames_pct",
+        "penetration_mean_cm",
+        "foot_skating_cm",
+        "apd",
+        "trials",
+        "seed",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key} in {v}");
+    }
+    assert_eq!(v["trials"], 3);
+    assert_eq!(v["seed"], 4);
+    let rate = v["success_rate"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&rate));
+    assert!(
+        v["apd"].as_f64().unwrap() > 0.0,
+        "runs from one start should differ"
+    );
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&full).unwrap()).unwrap();
+    assert_eq!(report["per_trial"].as_array().unwrap().len(), 3);
+    let img = image::open(&png).unwrap();
+    assert!(img.width() > 100 && img.height() > 100);
+    // Bad input: a models folder that is not one, and an empty furniture folder.
+    let bad = hsi(&[
+        "eval",
+        "samp",
+        "--trials",
+        "1",
+        "--models",
+        d.to_str().unwrap(),
+    ]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains(d.to_str().unwrap()));
+    let empty = d.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let bad = hsi(&[
+        "eval",
+        "samp",
+        "--trials",
+        "1",
+        "--objects",
+        empty.to_str().unwrap(),
+    ]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("no OBJ/glTF furniture"));
+}

@@ -6,8 +6,11 @@
 //! Definitions (all in the report's doc strings):
 //! - success: within `max_seconds`, the pelvis comes within `success_radius_m` (horizontal)
 //!   of the goal with the task's style >= 0.5, and stays so for `hold_s`;
-//! - position/rotation error: pelvis-to-goal distance (3D) and root-facing-to-goal-facing
-//!   angle at the end of the hold, over successful trials;
+//! - position/rotation error: pelvis-to-goal distance (3D) and the angle between the goal's
+//!   forward and the root's facing (seated) or the pelvis-to-head direction (lying), at the
+//!   end of the hold, over successful trials;
+//! - sit targets are seats (chairs, armchairs, stools, sofas); beds are lie targets, as in the
+//!   training data;
 //! - penetration: the posed Anny body's deepest vertex inside the room's furniture and walls
 //!   (floor excluded), every `penetration_every` frames; a frame counts when deeper than
 //!   `penetration_threshold_m`;
@@ -100,6 +103,10 @@ pub struct TrialReport {
     pub execution_time_s: Option<f32>,
     pub position_error_cm: Option<f32>,
     pub rotation_error_deg: Option<f32>,
+    /// Horizontal pelvis-to-goal distance at the end of the trial (success or time-out).
+    pub final_distance_cm: f32,
+    /// Style weights (idle, walk, run, sit, liedown) at the end.
+    pub final_style: [f32; 5],
     /// Root positions (x, z) every 5 frames.
     pub trajectory: Vec<[f32; 2]>,
     pub goal: [f32; 3],
@@ -353,7 +360,11 @@ pub fn evaluate(
             .iter()
             .enumerate()
             .filter(|(_, o)| match config.task {
-                Task::Sit => o.anchors.iter().any(|a| matches!(a, Anchor::Sit { .. })),
+                // Seats; beds are lying targets, as in the training data.
+                Task::Sit => {
+                    o.category != Category::Bed
+                        && o.anchors.iter().any(|a| matches!(a, Anchor::Sit { .. }))
+                }
                 Task::Lie => o.anchors.iter().any(|a| matches!(a, Anchor::Lie { .. })),
                 Task::Locomotion => false,
             })
@@ -519,7 +530,13 @@ pub fn evaluate(
                     Some(_) => c.pelvis().distance(goal),
                     None => flat(c.pelvis() - goal).length(),
                 } * 100.0;
-                r.outcome = Some((time, pe, facing.map(|f| angle_deg(c.root.forward, f))));
+                // Seated: the root's facing; lying: the pelvis-to-head direction (the goal's
+                // forward for a lie target).
+                let body = match trial.target.as_ref().map(|t| t.interaction) {
+                    Some(Interaction::Lie) => c.positions[17] - c.positions[0],
+                    _ => c.root.forward,
+                };
+                r.outcome = Some((time, pe, facing.map(|f| angle_deg(body, f))));
                 r.done = true;
             }
             if r.done {
@@ -529,7 +546,58 @@ pub fn evaluate(
         }
     }
 
-    // Diversity: several runs from the same start towards the same goal.
+    let apd = diversity(ctrl, &trials, &rooms, config)?;
+
+    let per_trial: Vec<TrialReport> = running
+        .iter()
+        .map(|r| {
+            let trial = &trials[r.trial];
+            TrialReport {
+                room: trial.room_index,
+                target: trial.target_name.clone(),
+                success: r.outcome.is_some(),
+                execution_time_s: r.outcome.map(|o| o.0),
+                position_error_cm: r.outcome.map(|o| o.1),
+                rotation_error_deg: r.outcome.and_then(|o| o.2),
+                final_distance_cm: flat(r.character.pelvis() - trial.point).length() * 100.0,
+                final_style: r.character.style(),
+                trajectory: r.trajectory.clone(),
+                goal: trial.point.to_array(),
+            }
+        })
+        .collect();
+    let ok: Vec<&TrialReport> = per_trial.iter().filter(|t| t.success).collect();
+    Ok(EvalReport {
+        task: config.task,
+        trials: per_trial.len(),
+        seed: config.seed,
+        success_rate: ok.len() as f32 / per_trial.len().max(1) as f32,
+        execution_time_s: mean(ok.iter().filter_map(|t| t.execution_time_s)),
+        position_error_cm: mean(ok.iter().filter_map(|t| t.position_error_cm)),
+        rotation_error_deg: mean(ok.iter().filter_map(|t| t.rotation_error_deg)),
+        penetration_frames_pct: 100.0 * metrics.penetrating as f32 / metrics.frames.max(1) as f32,
+        penetration_mean_cm: 100.0 * (metrics.depth_sum / metrics.frames.max(1) as f64) as f32,
+        foot_skating_cm: 100.0 * (metrics.skate_sum / metrics.skate_n.max(1) as f64) as f32,
+        apd,
+        goal_apd_position_cm: mean(goal_apd.0.into_iter()),
+        goal_apd_rotation_deg: mean(goal_apd.1.into_iter()),
+        rooms: rooms.len(),
+        frames_stepped,
+        step_ms_per_character: (step_time * 1e3 / frames_stepped.max(1) as f64) as f32,
+        config: config.clone(),
+        per_trial,
+    })
+}
+
+/// APD (eq. 5.6): `apd_runs` runs from each of the first `apd_starts` trials' starts to the
+/// same goal; the mean over run pairs and frames of the 66-D joint-position distance (m).
+fn diversity(
+    ctrl: &mut SampController,
+    trials: &[Trial],
+    rooms: &[EvalRoom],
+    config: &EvalConfig,
+) -> Result<f32> {
+    let fps = ctrl.config.blend.fps;
     let apd_frames = (config.apd_seconds * fps) as usize;
     let starts: Vec<usize> = (0..trials.len().min(config.apd_starts)).collect();
     let mut runs: Vec<Character> = Vec::new();
@@ -573,47 +641,9 @@ pub fn evaluate(
             }
         }
     }
-    let apd = if apd_frames > 0 && !apd_sum.is_empty() {
+    Ok(if apd_frames > 0 && !apd_sum.is_empty() {
         (apd_sum.iter().sum::<f64>() / (apd_sum.len() * apd_frames) as f64) as f32
     } else {
         0.0
-    };
-
-    let per_trial: Vec<TrialReport> = running
-        .iter()
-        .map(|r| {
-            let trial = &trials[r.trial];
-            TrialReport {
-                room: trial.room_index,
-                target: trial.target_name.clone(),
-                success: r.outcome.is_some(),
-                execution_time_s: r.outcome.map(|o| o.0),
-                position_error_cm: r.outcome.map(|o| o.1),
-                rotation_error_deg: r.outcome.and_then(|o| o.2),
-                trajectory: r.trajectory.clone(),
-                goal: trial.point.to_array(),
-            }
-        })
-        .collect();
-    let ok: Vec<&TrialReport> = per_trial.iter().filter(|t| t.success).collect();
-    Ok(EvalReport {
-        task: config.task,
-        trials: per_trial.len(),
-        seed: config.seed,
-        success_rate: ok.len() as f32 / per_trial.len().max(1) as f32,
-        execution_time_s: mean(ok.iter().filter_map(|t| t.execution_time_s)),
-        position_error_cm: mean(ok.iter().filter_map(|t| t.position_error_cm)),
-        rotation_error_deg: mean(ok.iter().filter_map(|t| t.rotation_error_deg)),
-        penetration_frames_pct: 100.0 * metrics.penetrating as f32 / metrics.frames.max(1) as f32,
-        penetration_mean_cm: 100.0 * (metrics.depth_sum / metrics.frames.max(1) as f64) as f32,
-        foot_skating_cm: 100.0 * (metrics.skate_sum / metrics.skate_n.max(1) as f64) as f32,
-        apd,
-        goal_apd_position_cm: mean(goal_apd.0.into_iter()),
-        goal_apd_rotation_deg: mean(goal_apd.1.into_iter()),
-        rooms: rooms.len(),
-        frames_stepped,
-        step_ms_per_character: (step_time * 1e3 / frames_stepped.max(1) as f64) as f32,
-        config: config.clone(),
-        per_trial,
     })
 }

@@ -329,3 +329,73 @@ fn swapped_furniture_fills_the_slot_and_keeps_its_split() {
     }
     assert!(any, "nothing was swapped");
 }
+
+/// The controller's Read of ground-truth outputs, then its Feed, gives the dataset's next
+/// inputs: runtime state handling and training features agree (goals are set from the data,
+/// as a command would; the first second fills the past half of the series).
+#[test]
+fn replaying_ground_truth_through_read_and_feed_reproduces_the_dataset() {
+    use hsi_motionnet::controller::series::{PIVOT, SAMPLES};
+    use hsi_motionnet::controller::{BlendConfig, Character};
+    use rand::SeedableRng;
+    let s = bedroom()
+        .sequences
+        .iter()
+        .find(|s| s.frames.len() > 200)
+        .unwrap();
+    let roots = roots_of(&s.frames, 0.0);
+    let first = WINDOW_FRAMES + 1;
+    let x0 = encode_state(&s.frames, &roots, first, 30.0).unwrap();
+    let mut c = Character::from_state(&x0, roots[first], rand_chacha::ChaCha8Rng::seed_from_u64(0));
+    // The character starts with the exact joint state of the data (velocities too).
+    c.positions = s.frames[first].positions;
+    c.rotations = s.frames[first].rotations;
+    for j in 0..22 {
+        c.velocities[j] = (s.frames[first].positions[j] - s.frames[first - 1].positions[j]) * 30.0;
+    }
+    let blend = BlendConfig::default();
+    let mut worst = [0.0f32; 4];
+    let mut compared = 0;
+    let last = s.frames.len() - WINDOW_FRAMES - 2;
+    for i in first..last {
+        // Goals as a command would write them: the data's goals over the future half.
+        for k in PIVOT..SAMPLES {
+            let f = &s.frames[i + k - PIVOT];
+            let g = &mut c.series.samples[k];
+            g.goal_position = f.goal_position;
+            g.goal_forward = f.goal_forward;
+            g.action = f.goal_action;
+        }
+        if i >= first + WINDOW_FRAMES {
+            let mut fed = [0.0; STATE_DIM];
+            c.feed(&mut fed);
+            let mut want = [0.0; STATE_DIM];
+            encode_state(&s.frames, &roots, i, 30.0)
+                .unwrap()
+                .encode(&mut want);
+            let sections = [(0, 264), (264, 330), (330, 447), (452, 504)];
+            for (w, &(a, b)) in worst.iter_mut().zip(&sections) {
+                for d in a..b {
+                    *w = w.max((fed[d] - want[d]).abs());
+                }
+            }
+            compared += 1;
+        }
+        let mut y = [0.0; STATE_DIM];
+        encode_output(&s.frames, &roots, i, 30.0)
+            .unwrap()
+            .encode(&mut y);
+        assert!(c.read(&y, &blend));
+    }
+    assert!(compared > 50, "{compared} frames compared");
+    println!(
+        "replay over {compared} frames: worst |Feed - X| pose {:.1e}, inverse pose {:.1e}, trajectory {:.1e}, inverse trajectory {:.1e}",
+        worst[0], worst[1], worst[2], worst[3]
+    );
+    for (w, name) in worst
+        .iter()
+        .zip(["pose", "inverse pose", "trajectory", "inverse trajectory"])
+    {
+        assert!(*w < 1e-3, "{name}: worst {w}");
+    }
+}

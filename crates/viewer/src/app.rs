@@ -22,6 +22,7 @@ pub struct RunOptions {
     pub scene: Option<PathBuf>,
     pub characters: usize,
     pub seed: u64,
+    pub controller: hsi_viewer::world::ControllerKind,
     /// Save a screenshot of the whole window after this many frames, then quit.
     pub window_screenshot: Option<(PathBuf, u32)>,
 }
@@ -67,7 +68,12 @@ pub fn run(options: RunOptions) -> Result<()> {
         }
     };
     let camera = hsi_viewer::world::default_camera(&scene);
-    let world = World::new(scene, options.characters.max(1), options.seed)?;
+    let world = World::with_controller(
+        scene,
+        options.characters.max(1),
+        options.seed,
+        options.controller,
+    )?;
     let native = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_title("hsi viewer")
@@ -255,6 +261,9 @@ impl ViewerApp {
         });
         if let Some(c) = self.world.characters.get(self.world.selected) {
             ui.label(format!("controller: {}", c.controller.name()));
+            if let Some(note) = &self.world.controller_note {
+                ui.label(note);
+            }
             ui.label(format!(
                 "action: {} · {:.2} m/s",
                 c.controller.action(),
@@ -442,12 +451,17 @@ impl eframe::App for ViewerApp {
                                     command = Some(Command::Sit {
                                         seat: pelvis,
                                         facing,
+                                        object: Some(menu.object),
                                     });
                                 }
                             }
                             Anchor::Lie { pelvis, head } => {
                                 if ui.button("Lie down").clicked() {
-                                    command = Some(Command::LieDown { pelvis, head });
+                                    command = Some(Command::LieDown {
+                                        pelvis,
+                                        head,
+                                        object: Some(menu.object),
+                                    });
                                 }
                             }
                             Anchor::Grab { .. } => {

@@ -1,5 +1,6 @@
-//! How the viewer drives characters: one trait, so the SAMP controller (a later issue) plugs
-//! in where [`ClipPlayback`] is today. `ClipPlayback` is plainly a clip player: it loops the
+//! How the viewer drives characters: one trait, implemented by the SAMP controller
+//! ([`crate::samp`], the default) and by [`ClipPlayback`], the fallback when the SAMP models
+//! or ONNX Runtime are unavailable. `ClipPlayback` is plainly a clip player: it loops the
 //! shipped walk and jog clips under the keyboard (moving by the clips' own root speed), and
 //! plays the sit and lie clips at an object's anchors. It plans nothing and avoids nothing.
 
@@ -29,10 +30,19 @@ pub struct ControlInput {
 /// What a user can ask a character to do.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Command {
-    /// Sit with the pelvis over `seat`, facing `facing` (world, horizontal).
-    Sit { seat: Vec3, facing: Vec3 },
+    /// Sit with the pelvis over `seat`, facing `facing` (world, horizontal), on scene
+    /// object `object` when known.
+    Sit {
+        seat: Vec3,
+        facing: Vec3,
+        object: Option<usize>,
+    },
     /// Lie on the back with the pelvis at `pelvis`, the head towards `head`.
-    LieDown { pelvis: Vec3, head: Vec3 },
+    LieDown {
+        pelvis: Vec3,
+        head: Vec3,
+        object: Option<usize>,
+    },
     /// Back to standing where it is.
     Cancel,
 }
@@ -275,7 +285,7 @@ impl CharacterController for ClipPlayback {
     fn command(&mut self, command: Command) {
         self.speed_m_s = 0.0;
         match command {
-            Command::Sit { seat, facing } => {
+            Command::Sit { seat, facing, .. } => {
                 let heading = facing.x.atan2(facing.z);
                 // The seated clip's pelvis height over its floor, and where its travel ends.
                 let idle = self.clip("sit_idle");
@@ -289,7 +299,7 @@ impl CharacterController for ClipPlayback {
                 self.goal = Some((seat, facing));
                 self.state = State::SitEnter { t: 0.0 };
             }
-            Command::LieDown { pelvis, head } => {
+            Command::LieDown { pelvis, head, .. } => {
                 let c = self.clip("lie");
                 // The clip lies along its own pelvis-to-head direction; turn it onto the bed's.
                 let pos = hsi_core::motion::joint_positions(&direction_rest(), &c.poses[0]);
@@ -458,6 +468,7 @@ mod tests {
         c.command(Command::Sit {
             seat,
             facing: Vec3::new(1.0, 0.0, 0.0),
+            object: None,
         });
         for _ in 0..120 {
             c.step(&ControlInput::default(), 1.0 / 30.0);

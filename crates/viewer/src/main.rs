@@ -8,7 +8,7 @@ use hsi_viewer::camera::OrbitCamera;
 use hsi_viewer::controller::{Command, ControlInput};
 use hsi_viewer::render::offscreen::{Gpu, View, render_world};
 use hsi_viewer::render::{FrameSettings, Renderer, SceneMesh};
-use hsi_viewer::world::{Overlays, World, default_camera, load_scene};
+use hsi_viewer::world::{ControllerKind, Overlays, World, default_camera, load_scene};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -57,9 +57,21 @@ struct Args {
     /// In screenshot mode, send the first character to sit on the first seat before stepping.
     #[arg(long)]
     sit: bool,
+    /// Character controller: `samp` (MotionNet + GoalNet, the default; falls back to clips
+    /// when the models or ONNX Runtime are missing) or `clips` (clip playback).
+    #[arg(long, default_value = "samp")]
+    controller: String,
     /// Windowed: save a screenshot of the whole window after `--frames` frames, then quit.
     #[arg(long)]
     window_screenshot: Option<PathBuf>,
+}
+
+fn controller_kind(s: &str) -> Result<ControllerKind> {
+    match s {
+        "samp" => Ok(ControllerKind::Samp),
+        "clips" => Ok(ControllerKind::Clips),
+        other => bail!("--controller `{other}`: expected samp or clips"),
+    }
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32)> {
@@ -94,16 +106,25 @@ fn screenshot(args: &Args, out: &Path, scene_path: Option<&Path>) -> Result<()> 
     let overlays = Overlays::parse(&args.overlays)?;
     let t0 = Instant::now();
     let gpu = Gpu::headless()?;
-    let mut world = World::new(scene, args.characters, args.seed)?;
+    let mut world = World::with_controller(
+        scene,
+        args.characters,
+        args.seed,
+        controller_kind(&args.controller)?,
+    )?;
     if args.sit {
-        let seat = world.scene.objects().iter().find_map(|o| {
+        let seat = world.scene.objects().iter().enumerate().find_map(|(i, o)| {
             o.world_anchors().into_iter().find_map(|a| match a {
-                hsi_core::Anchor::Sit { pelvis, facing } => Some((pelvis, facing)),
+                hsi_core::Anchor::Sit { pelvis, facing } => Some((pelvis, facing, i)),
                 _ => None,
             })
         });
         match (seat, world.characters.first_mut()) {
-            (Some((seat, facing)), Some(c)) => c.controller.command(Command::Sit { seat, facing }),
+            (Some((seat, facing, i)), Some(c)) => c.controller.command(Command::Sit {
+                seat,
+                facing,
+                object: Some(i),
+            }),
             _ => bail!("--sit: the scene has no sit anchor (or no character)"),
         }
     }
@@ -169,6 +190,13 @@ fn main() -> ExitCode {
             scene: scene_path,
             characters: args.characters,
             seed: args.seed,
+            controller: match controller_kind(&args.controller) {
+                Ok(k) => k,
+                Err(e) => {
+                    eprintln!("hsi-viewer: error: {e:#}");
+                    return ExitCode::FAILURE;
+                }
+            },
             window_screenshot: args
                 .window_screenshot
                 .clone()

@@ -5,12 +5,17 @@
 use crate::controller::{CharacterController, ClipPlayback, ControlInput};
 use crate::render::overlay::distance_colour;
 use crate::render::{CharacterMesh, Overlay, Vertex};
+use crate::samp::{SampCharacter, SampShared};
 use anyhow::{Context as _, Result, anyhow};
 use glam::{Vec2, Vec3};
 use hsi_core::body::{BodyModel, BodyOutput, BodyPose, BodyShape};
 use hsi_core::motion::MotionClip;
 use hsi_core::{Category, Scene};
+use hsi_motionnet::controller::{ControllerConfig, SampController};
+use hsi_motionnet::runtime::SampModels;
+use std::cell::RefCell;
 use std::path::Path;
+use std::rc::Rc;
 use std::time::Instant;
 
 /// The clip library the playback controller ships with (retargeted CC0 Mesh2Motion clips;
@@ -43,6 +48,16 @@ pub fn default_camera(scene: &hsi_core::Scene) -> crate::camera::OrbitCamera {
         c.distance_m = ((b.max - b.min).length() * 1.1).clamp(2.0, 60.0);
     }
     c
+}
+
+/// Which controller drives the characters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ControllerKind {
+    /// MotionNet + GoalNet (the shipped models through ONNX Runtime).
+    #[default]
+    Samp,
+    /// The clip player (no models needed).
+    Clips,
 }
 
 /// Skin tones the characters cycle through.
@@ -95,6 +110,9 @@ pub struct World {
     pub controller_s: f64,
     pub skinning_s: f64,
     library: Vec<MotionClip>,
+    /// Which controller new characters get, and why SAMP is off when it is.
+    pub controller_kind: ControllerKind,
+    pub controller_note: Option<String>,
     /// Baked on first use for the current scene (or the error that stopped it).
     navmesh: Option<Result<hsi_navmesh::NavMesh, String>>,
     sdf: Option<Result<hsi_sdf::SdfGrid, String>>,
@@ -135,8 +153,19 @@ impl Overlays {
 }
 
 impl World {
-    /// `count` characters on free floor spots of `scene`, placed from `seed`.
+    /// `count` characters on free floor spots of `scene`, placed from `seed`, driven by the
+    /// SAMP controller (clip playback when its models cannot be loaded).
     pub fn new(scene: Scene, count: usize, seed: u64) -> Result<World> {
+        World::with_controller(scene, count, seed, ControllerKind::Samp)
+    }
+
+    /// [`World::new`] with a chosen controller.
+    pub fn with_controller(
+        scene: Scene,
+        count: usize,
+        seed: u64,
+        kind: ControllerKind,
+    ) -> Result<World> {
         let model = BodyModel::load(&BodyModel::default_path()).with_context(|| {
             format!(
                 "loading the body model {} (set HSI_BODY to its path)",
@@ -157,11 +186,14 @@ impl World {
             controller_s: 0.0,
             skinning_s: 0.0,
             library,
+            controller_kind: ControllerKind::Samp,
+            controller_note: None,
             navmesh: None,
             sdf: None,
             navmesh_lines: None,
             slice: None,
         };
+        world.controller_kind = kind;
         world.spawn(count)?;
         Ok(world)
     }
@@ -178,9 +210,47 @@ impl World {
         self.spawn(n)
     }
 
+    /// The SAMP models and what the characters share, or why they cannot be had.
+    fn samp_shared(&mut self) -> Result<Rc<SampShared>, String> {
+        let models = SampModels::shipped(1).map_err(|e| e.to_string())?;
+        let navmesh = self.navmesh().ok().cloned();
+        Ok(Rc::new(SampShared {
+            controller: RefCell::new(SampController::new(models, ControllerConfig::default())),
+            scene: self.scene.clone(),
+            navmesh,
+        }))
+    }
+
     fn spawn(&mut self, count: usize) -> Result<()> {
         let spots = free_spots(&self.scene, count, self.seed);
+        let shared = match self.controller_kind {
+            ControllerKind::Samp => match self.samp_shared() {
+                Ok(s) => Some(s),
+                Err(e) => {
+                    let note = format!("SAMP controller unavailable ({e}); using clip playback");
+                    eprintln!("hsi-viewer: {note}");
+                    self.controller_note = Some(note);
+                    None
+                }
+            },
+            ControllerKind::Clips => None,
+        };
         for (k, (p, heading)) in spots.into_iter().enumerate() {
+            if let Some(shared) = &shared {
+                let c = SampCharacter::new(
+                    shared.clone(),
+                    self.shape.rest_joints,
+                    p,
+                    heading,
+                    self.seed.wrapping_add(k as u64 * 7919),
+                );
+                self.characters.push(Character {
+                    controller: Box::new(c),
+                    color: TONES[k % TONES.len()],
+                    body: BodyOutput::default(),
+                });
+                continue;
+            }
             let c = ClipPlayback::new(
                 &self.library,
                 self.shape.rest_joints[0],

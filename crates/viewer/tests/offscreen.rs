@@ -6,7 +6,7 @@
 use hsi_viewer::controller::ControlInput;
 use hsi_viewer::render::offscreen::{Gpu, View, render_world};
 use hsi_viewer::render::{FrameSettings, Renderer, SceneMesh};
-use hsi_viewer::world::{Overlays, World, default_camera, load_scene};
+use hsi_viewer::world::{ControllerKind, Overlays, World, default_camera, load_scene};
 
 fn gpu() -> Option<Gpu> {
     match Gpu::headless() {
@@ -20,6 +20,31 @@ fn gpu() -> Option<Gpu> {
         }
         Err(e) => panic!("CI must render offscreen: {e}"),
     }
+}
+
+#[test]
+fn the_default_controller_is_samp_and_clips_remain_selectable() {
+    let scene = load_scene(None).unwrap();
+    let mut world = World::new(scene.clone(), 2, 0).unwrap();
+    assert_eq!(world.controller_note, None);
+    assert!(world.characters[0].controller.name().starts_with("SAMP"));
+    let start = world.characters[0].controller.position();
+    let walk = ControlInput {
+        move_xz: hsi_core::glam::Vec2::new(1.0, 0.0),
+        ..Default::default()
+    };
+    for _ in 0..60 {
+        world.step(&walk, 1.0 / 30.0);
+    }
+    let moved = world.characters[0].controller.position() - start;
+    assert!(moved.x > 0.5, "2 s of SAMP walking along +X moved {moved}");
+    let clips = World::with_controller(scene, 1, 0, ControllerKind::Clips).unwrap();
+    assert!(
+        clips.characters[0]
+            .controller
+            .name()
+            .starts_with("clip playback")
+    );
 }
 
 const W: u32 = 480;

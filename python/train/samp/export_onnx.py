@@ -38,6 +38,34 @@ def export(module, inputs, names, path, opset):
     return err
 
 
+def write_golden(folder, motion_decoder, goal, path):
+    """Raw inputs and torch's raw outputs for two held-out rows (and two GoalNet samples), so
+    the Rust runtime's normalisation + ONNX Runtime path is checked against the trainer."""
+    from .loader import SampExport
+
+    data = SampExport(folder)
+    norms = {k: torch.from_numpy(np.array(v, dtype=np.float32)) for k, v in data.norms().items()}
+    x, _, v = data.motionnet("test", shard=0)
+    rows = [0, len(x) // 2]
+    x1 = torch.from_numpy(np.array(x[rows]))
+    x2 = torch.from_numpy(np.array(v[rows]))
+    g = torch.Generator().manual_seed(1)
+    z = torch.randn(len(rows), motion_decoder.latent, generator=g) * 0.1
+    with torch.no_grad():
+        y = motion_decoder(z, (x1 - norms["x1mean"]) / norms["x1std"], (x2 - norms["x2mean"]) / norms["x2std"])
+        y = y * norms["Ystd"] + norms["Ymean"]
+        gx, _ = data.goalnet("test")
+        cond = torch.from_numpy(np.array(gx[:2]))
+        gz = torch.randn(2, goal.latent, generator=g)
+        gy = goal.decode(gz, (cond - norms["goalnet_Xmean"]) / norms["goalnet_Xstd"])
+        gy = gy * norms["goalnet_Ystd"] + norms["goalnet_Ymean"]
+    out = {"about": "written by python/train/samp/export_onnx.py: raw inputs and torch's raw outputs",
+           "motionnet": {"z": z.tolist(), "x1": x1.tolist(), "x2": x2.tolist(), "y": y.tolist()},
+           "goalnet": {"z": gz.tolist(), "cond": cond.tolist(), "y": gy.tolist()}}
+    with open(path, "w") as f:
+        json.dump(out, f)
+
+
 def start_state(folder):
     """The stillest fully-idle training row (pivot style idle = 1, smallest joint speeds)."""
     from .loader import SampExport
@@ -83,6 +111,8 @@ def main():
     with open(os.path.join(args.out, "start_state.json"), "w") as f:
         json.dump({"about": "a standing idle frame of the training split: the X characters spawn with",
                    "x1": start}, f)
+
+    write_golden(args.data, motion.decoder, goal, os.path.join(args.out, "golden.json"))
 
     src = os.path.join(args.data, "norm_data")
     dst = os.path.join(args.out, "norm_data")

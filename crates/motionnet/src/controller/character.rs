@@ -116,6 +116,11 @@ impl Character {
         }
     }
 
+    /// The waypoints of the current navmesh path (empty without one).
+    pub fn waypoints(&self) -> &[Vec3] {
+        self.navigation.as_ref().map_or(&[], |n| &n.waypoints)
+    }
+
     /// The pelvis (world).
     pub fn pelvis(&self) -> Vec3 {
         self.positions[0]

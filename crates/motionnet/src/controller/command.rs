@@ -56,12 +56,64 @@ pub enum Command {
     Interact(InteractionTarget),
 }
 
-/// Waypoints of the current path (start excluded) and the one being walked to.
+/// The current path (start included) and the segment the character was last closest to
+/// (progress only moves forward, so a path that doubles back is still followed in order).
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Navigation {
     pub waypoints: Vec<Vec3>,
-    pub next: usize,
+    pub segment: usize,
 }
+
+impl Navigation {
+    /// Pure pursuit: the point `lookahead_m` further along the path than the point closest to
+    /// `here` (all horizontal), and the path length left after the closest point.
+    pub fn carrot(&mut self, here: Vec3, lookahead_m: f32) -> Option<(Vec3, f32)> {
+        let w = &self.waypoints;
+        let last = *w.last()?;
+        if w.len() < 2 {
+            return Some((last, flat(last - here).length()));
+        }
+        let here = flat(here);
+        // Closest point over the current and the next few segments.
+        let (mut best, mut best_t, mut best_d) = (self.segment, 0.0f32, f32::INFINITY);
+        for i in self.segment..(self.segment + 3).min(w.len() - 1) {
+            let (a, b) = (flat(w[i]), flat(w[i + 1]));
+            let ab = b - a;
+            let t = ((here - a).dot(ab) / ab.length_squared().max(1e-9)).clamp(0.0, 1.0);
+            let d = (a + ab * t).distance(here);
+            if d < best_d {
+                (best, best_t, best_d) = (i, t, d);
+            }
+        }
+        self.segment = best;
+        let seg_len = |i: usize| flat(w[i + 1] - w[i]).length();
+        let mut remaining = seg_len(best) * (1.0 - best_t);
+        for i in best + 1..w.len() - 1 {
+            remaining += seg_len(i);
+        }
+        // Walk `lookahead_m` along the path from the closest point.
+        let mut left = lookahead_m;
+        let mut at = w[best] + (w[best + 1] - w[best]) * best_t;
+        let mut i = best;
+        loop {
+            let to_end = flat(w[i + 1] - at).length();
+            if left <= to_end || i + 2 >= w.len() {
+                let step = left.min(to_end);
+                let dir = flat(w[i + 1] - at).normalize_or_zero();
+                return Some((at + dir * step, remaining));
+            }
+            left -= to_end;
+            at = w[i + 1];
+            i += 1;
+        }
+    }
+}
+
+/// Path following's pure-pursuit lookahead and the path length left at which goal mode
+/// switches to the target. The dataset composer writes its goals by the same rule, so the
+/// network is trained on the goals the controller gives it.
+pub const PATH_LOOKAHEAD_M: f32 = 1.5;
+pub const APPROACH_DISTANCE_M: f32 = 2.0;
 
 /// Settings of the goal logic.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -70,10 +122,11 @@ pub struct GoalConfig {
     pub lookahead_s: f32,
     pub walk_speed_m_s: f32,
     pub run_speed_m_s: f32,
-    /// A waypoint counts as passed within this horizontal distance.
+    /// A walk to a point ends (idle) within this horizontal distance of it.
     pub waypoint_radius_m: f32,
-    /// Goal mode switches from waypoints to the target within this distance of it, or on
-    /// the path's last leg.
+    /// Path following aims this far ahead along the path (pure pursuit).
+    pub path_lookahead_m: f32,
+    /// Goal mode switches from the path to the target when this much path is left.
     pub approach_distance_m: f32,
     /// Per-frame rate at which future action values move toward the signal (near the pivot;
     /// it doubles towards +1 s).
@@ -87,7 +140,8 @@ impl Default for GoalConfig {
             walk_speed_m_s: 1.2,
             run_speed_m_s: 3.0,
             waypoint_radius_m: 0.5,
-            approach_distance_m: 2.0,
+            path_lookahead_m: PATH_LOOKAHEAD_M,
+            approach_distance_m: APPROACH_DISTANCE_M,
             action_rate: 0.15,
         }
     }
@@ -104,18 +158,6 @@ fn one_hot(a: usize) -> [f32; ACTION_COUNT] {
 }
 
 impl Character {
-    fn advance_waypoints(&mut self, radius: f32) -> Option<(Vec3, bool)> {
-        let here = flat(self.root.position);
-        let nav = self.navigation.as_mut()?;
-        while nav.next + 1 < nav.waypoints.len()
-            && flat(nav.waypoints[nav.next]).distance(here) < radius
-        {
-            nav.next += 1;
-        }
-        let last = nav.next + 1 >= nav.waypoints.len();
-        nav.waypoints.get(nav.next).map(|&w| (w, last))
-    }
-
     fn heading_to(&self, p: Vec3) -> Vec3 {
         flat(p - self.root.position).normalize_or(self.root.forward)
     }
@@ -143,17 +185,27 @@ impl Character {
                 if flat(position - self.root.position).length() < cfg.waypoint_radius_m {
                     return (position, self.root.forward, IDLE, false);
                 }
+                let here = self.root.position;
                 let (w, _) = self
-                    .advance_waypoints(cfg.waypoint_radius_m)
-                    .unwrap_or((position, true));
+                    .navigation
+                    .as_mut()
+                    .and_then(|n| n.carrot(here, cfg.path_lookahead_m))
+                    .unwrap_or((position, 0.0));
+                let w = Vec3::new(w.x, here.y, w.z);
                 (w, self.heading_to(w), if run { RUN } else { WALK }, false)
             }
             Command::Interact(t) => {
-                let wp = self.advance_waypoints(cfg.waypoint_radius_m);
-                let near =
-                    flat(t.goal_position - self.root.position).length() < cfg.approach_distance_m;
-                match wp {
-                    Some((w, false)) if !near => (w, self.heading_to(w), WALK, false),
+                let here = self.root.position;
+                let lookahead = cfg.path_lookahead_m;
+                match self
+                    .navigation
+                    .as_mut()
+                    .and_then(|n| n.carrot(here, lookahead))
+                {
+                    Some((w, left)) if left > cfg.approach_distance_m => {
+                        let w = Vec3::new(w.x, here.y, w.z);
+                        (w, self.heading_to(w), WALK, false)
+                    }
                     _ => (
                         t.goal_position,
                         t.goal_forward,
@@ -183,5 +235,38 @@ impl Character {
             (Command::Interact(t), true) => Some(t.cuboid.clone()),
             _ => None,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn nav(points: &[(f32, f32)]) -> Navigation {
+        Navigation {
+            waypoints: points.iter().map(|&(x, z)| Vec3::new(x, 0.0, z)).collect(),
+            segment: 0,
+        }
+    }
+
+    #[test]
+    fn the_carrot_leads_along_the_path_and_stops_at_its_end() {
+        // An L: 3 m along +Z, then 2 m along +X.
+        let mut n = nav(&[(0.0, 0.0), (0.0, 3.0), (2.0, 3.0)]);
+        let (c, left) = n.carrot(Vec3::new(0.2, 0.0, 1.0), 1.5).unwrap();
+        assert!(c.distance(Vec3::new(0.0, 0.0, 2.5)) < 1e-5, "{c}");
+        assert!((left - 4.0).abs() < 1e-5, "{left}");
+        // Round the corner: 0.5 m before it, the carrot is 1 m down the second leg.
+        let (c, _) = n.carrot(Vec3::new(0.0, 0.0, 2.5), 1.5).unwrap();
+        assert!(c.distance(Vec3::new(1.0, 0.0, 3.0)) < 1e-5, "{c}");
+        // Near the end it stays on the end point.
+        let (c, left) = n.carrot(Vec3::new(1.8, 0.0, 3.1), 1.5).unwrap();
+        assert!(
+            c.distance(Vec3::new(2.0, 0.0, 3.0)) < 1e-5 && left < 0.25,
+            "{c} {left}"
+        );
+        // Progress does not go back to the first leg.
+        let _ = n.carrot(Vec3::new(0.0, 0.0, 0.5), 1.5).unwrap();
+        assert_eq!(n.segment, 1);
     }
 }

@@ -200,11 +200,18 @@ impl SampController {
                 self.query
                     .find_path(mesh, c.root.position, to, &mut self.path)
                     .map_err(|e| MotionNetError::Controller(format!("no path: {}", e.reason())))?;
-                self.path.waypoints.iter().skip(1).copied().collect()
+                let mut w = self.path.waypoints.clone();
+                if let Some(first) = w.first_mut() {
+                    *first = c.root.position;
+                }
+                w
             }
-            None => vec![to],
+            None => vec![c.root.position, to],
         };
-        c.navigation = Some(Navigation { waypoints, next: 0 });
+        c.navigation = Some(Navigation {
+            waypoints,
+            segment: 0,
+        });
         Ok(())
     }
 
@@ -228,17 +235,76 @@ impl SampController {
         Ok(target)
     }
 
-    /// Goal mode with a given pelvis goal (no GoalNet sample).
+    /// Goal mode with a given pelvis goal (no GoalNet sample). The path ends on the floor
+    /// next to the goal: in front of a seat, beside a bed (the first reachable of a few
+    /// candidates around the goal).
     pub fn interact_with(
         &mut self,
         c: &mut Character,
         target: InteractionTarget,
         navmesh: Option<&NavMesh>,
     ) -> Result<()> {
-        let g = target.goal_position + target.goal_forward * self.config.approach_offset_m;
-        self.plan(c, Vec3::new(g.x, self.config.blend.floor_y, g.z), navmesh)?;
-        c.command = Command::Interact(target);
-        Ok(())
+        let f = target.goal_forward;
+        let side = Vec3::new(-f.z, 0.0, f.x);
+        let dirs: [Vec3; 8] = match target.interaction {
+            Interaction::Sit => [
+                f,
+                (f + side).normalize(),
+                (f - side).normalize(),
+                side,
+                -side,
+                -f,
+                (side - f).normalize(),
+                (-side - f).normalize(),
+            ],
+            Interaction::Lie => [
+                side,
+                -side,
+                (side + f).normalize(),
+                (-side + f).normalize(),
+                (side - f).normalize(),
+                (-side - f).normalize(),
+                -f,
+                f,
+            ],
+        };
+        let floor_y = self.config.blend.floor_y;
+        let floor = |p: Vec3| Vec3::new(p.x, floor_y, p.z);
+        let Some(mesh) = navmesh else {
+            self.plan(
+                c,
+                floor(target.goal_position + f * self.config.approach_offset_m),
+                None,
+            )?;
+            c.command = Command::Interact(target);
+            return Ok(());
+        };
+        let mut last = None;
+        for r in [
+            self.config.approach_offset_m,
+            self.config.approach_offset_m + 0.3,
+            self.config.approach_offset_m + 0.7,
+        ] {
+            for d in dirs {
+                let to = floor(target.goal_position + d * r);
+                match self.plan(c, to, Some(mesh)) {
+                    Ok(()) => {
+                        let end = c.waypoints().last().copied().unwrap_or(c.root.position);
+                        let on_floor = (end.y - floor_y).abs() < 0.15;
+                        let close = Vec3::new(end.x - to.x, 0.0, end.z - to.z).length() < 0.3;
+                        if on_floor && close {
+                            c.command = Command::Interact(target);
+                            return Ok(());
+                        }
+                    }
+                    Err(e) => last = Some(e),
+                }
+            }
+        }
+        c.navigation = None;
+        Err(last.unwrap_or_else(|| {
+            MotionNetError::Controller("no reachable floor next to the goal".into())
+        }))
     }
 
     /// Walk (or run) to `position` along the navmesh and stop.

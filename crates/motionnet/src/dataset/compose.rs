@@ -11,6 +11,7 @@
 
 use super::ik::{LEFT_ARM, LEFT_LEG, RIGHT_ARM, RIGHT_LEG, solve_two_bone};
 use super::library::{ClipLibrary, SourceClip};
+use crate::controller::command::{APPROACH_DISTANCE_M, PATH_LOOKAHEAD_M};
 use crate::features::world_joints;
 use hsi_core::glam::{Quat, Vec3};
 use hsi_core::motion::Pose;
@@ -478,7 +479,26 @@ impl<'a, R: Rng> Composer<'a, R> {
             self.position += forward(self.heading) * self.speed * DT;
             self.advance_gait(self.speed);
             let (pose, style) = self.locomotion_pose();
+            // The goal on this frame, by the controller's rule: a point PATH_LOOKAHEAD_M
+            // ahead on the path (walking to it, nothing sensed) until APPROACH_DISTANCE_M of
+            // path is left, then the final goal (with the target sensed when it has one).
+            let (goal, active) = (self.goal, self.target_active);
+            let left = total - line.project(self.position);
+            if left > APPROACH_DISTANCE_M || !active {
+                let s = line.project(self.position);
+                let carrot = line.at((s + PATH_LOOKAHEAD_M).min(total));
+                let to = Vec3::new(carrot.x - self.position.x, 0.0, carrot.z - self.position.z);
+                if left > APPROACH_DISTANCE_M || to.length() > 0.05 {
+                    self.goal = Goal {
+                        position: Vec3::new(carrot.x, 0.0, carrot.z),
+                        forward: to.normalize_or(forward(self.heading)),
+                        action: if active { WALK } else { goal.action },
+                    };
+                    self.target_active = false;
+                }
+            }
             self.emit(pose, style, Phase::Locomotion);
+            (self.goal, self.target_active) = (goal, active);
         }
     }
 

@@ -1,6 +1,7 @@
-//! Finding and loading the ONNX Runtime shared library (`ort` with `load-dynamic`): nothing is
-//! downloaded at build or run time; `scripts/fetch-onnxruntime.sh` unpacks the library from
-//! the `onnxruntime` PyPI wheel into the cache folder searched here.
+//! Finding and loading the ONNX Runtime shared library (`ort` with `load-dynamic`). Nothing is
+//! downloaded at build time; when the library is missing at run time, the project's
+//! `scripts/fetch-onnxruntime.sh` (in a source checkout) unpacks it from the `onnxruntime`
+//! PyPI wheel into the cache folder searched here. `HSI_NO_FETCH=1` turns that off.
 
 use crate::error::{MotionNetError, Result};
 use std::path::{Path, PathBuf};
@@ -71,12 +72,45 @@ pub fn find_onnxruntime() -> Result<PathBuf> {
     }
 }
 
+/// [`find_onnxruntime`], running `scripts/fetch-onnxruntime.sh` of this source tree once
+/// when the library is not there yet (unless `HSI_NO_FETCH` is set).
+pub fn find_or_fetch_onnxruntime() -> Result<PathBuf> {
+    let missing = match find_onnxruntime() {
+        Ok(p) => return Ok(p),
+        Err(e) => e,
+    };
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/fetch-onnxruntime.sh");
+    if std::env::var_os("HSI_NO_FETCH").is_some()
+        || std::env::var_os("ORT_DYLIB_PATH").is_some()
+        || !script.is_file()
+    {
+        return Err(missing);
+    }
+    eprintln!(
+        "hsi: ONNX Runtime not found; provisioning it with {}",
+        script.display()
+    );
+    let status = std::process::Command::new("bash")
+        .arg(&script)
+        .stdout(std::process::Stdio::null())
+        .status()
+        .map_err(|e| MotionNetError::Runtime(format!("{}: {e}", script.display())))?;
+    if !status.success() {
+        return Err(MotionNetError::Runtime(format!(
+            "{} failed ({status}); {missing}",
+            script.display()
+        )));
+    }
+    find_onnxruntime()
+}
+
 impl OrtLibrary {
-    /// Loads the library once per process ([`find_onnxruntime`]); later calls return the same.
+    /// Loads the library once per process ([`find_or_fetch_onnxruntime`]); later calls return
+    /// the same.
     pub fn load() -> Result<OrtLibrary> {
         LOADED
             .get_or_init(|| {
-                let path = find_onnxruntime().map_err(|e| e.to_string())?;
+                let path = find_or_fetch_onnxruntime().map_err(|e| e.to_string())?;
                 let builder = ort::init_from(&path)
                     .map_err(|e| format!("{}: cannot load ONNX Runtime: {e}", path.display()))?;
                 let env = builder

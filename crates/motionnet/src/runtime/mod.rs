@@ -4,5 +4,5 @@
 pub mod library;
 pub mod models;
 
-pub use library::{OrtLibrary, find_onnxruntime};
+pub use library::{OrtLibrary, find_onnxruntime, find_or_fetch_onnxruntime};
 pub use models::{GoalNet, MotionNet, Norm, SampModels};
