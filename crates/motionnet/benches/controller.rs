@@ -2,7 +2,8 @@
 //! on one core (ONNX Runtime with one intra-op thread), batches of 1, 32 and 128, against the
 //! baseline measured in the same run: the same characters stepped one MotionNet call each.
 //! Prints a table and writes `target/bench-samp.json`. Target: <= 0.5 ms per character at
-//! batch 32 (100 characters at 30 fps on two cores).
+//! batch 32 (100 characters at 30 fps on two cores). `HSI_BENCH_MODELS=DIR` adds a second model
+//! folder to the run (e.g. a SAMP-size MotionNet: 12 experts, 512 wide).
 #![allow(clippy::unwrap_used)]
 
 use hsi_core::glam::Vec3;
@@ -74,16 +75,11 @@ fn time_network(ctrl: &mut SampController, n: usize, min_s: f64) -> f64 {
     t.elapsed().as_secs_f64() / (steps * n) as f64
 }
 
-fn main() {
-    let min_s = if std::env::var_os("HSI_BENCH_QUICK").is_some() {
-        0.3
-    } else {
-        3.0
-    };
-    let models = SampModels::shipped(1)
-        .expect("shipped models (run scripts/fetch-onnxruntime.sh for ONNX Runtime)");
+fn bench(label: &str, dir: &std::path::Path, min_s: f64) -> serde_json::Value {
+    let models = SampModels::load(dir, 1).expect("model folder loads");
     let mut ctrl = SampController::new(models, ControllerConfig::default());
     let mut rows = Vec::new();
+    println!("{label} ({})", dir.display());
     println!(
         "{:>6} {:>16} {:>16} {:>18} {:>10}",
         "batch", "step ms/char", "network ms/char", "one-by-one ms/char", "speed-up"
@@ -110,7 +106,28 @@ fn main() {
             "characters_at_30fps_per_core": 1.0 / (batched * 30.0),
         }));
     }
-    let out = json!({"bench": "samp controller", "threads": 1, "min_seconds_per_case": min_s, "rows": rows});
+    json!({"models": label, "folder": dir, "rows": rows})
+}
+
+fn main() {
+    let min_s = if std::env::var_os("HSI_BENCH_QUICK").is_some() {
+        0.3
+    } else {
+        3.0
+    };
+    let mut runs = vec![bench(
+        "shipped",
+        &hsi_motionnet::runtime::models::shipped_dir(),
+        min_s,
+    )];
+    if let Some(other) = std::env::var_os("HSI_BENCH_MODELS") {
+        runs.push(bench(
+            "HSI_BENCH_MODELS",
+            std::path::Path::new(&other),
+            min_s,
+        ));
+    }
+    let out = json!({"bench": "samp controller", "threads": 1, "min_seconds_per_case": min_s, "runs": runs});
     let path =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/bench-samp.json");
     std::fs::write(&path, serde_json::to_string_pretty(&out).unwrap()).unwrap();
