@@ -244,6 +244,21 @@ pub fn run(cmd: DatasetCommand) -> Result<ExitCode> {
 
 /// The swap-in models: every glTF/GLB/OBJ file of `dir` holding one piece with sit or lie
 /// anchors; each model is held out with probability `test_fraction` (by a hash of its name).
+/// The OBJ/glTF files of a furniture folder, sorted.
+pub(crate) fn furniture_files(dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .with_context(|| format!("{}: cannot read the furniture folder", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "gltf" | "glb" | "obj"))
+        })
+        .collect();
+    files.sort();
+    Ok(files)
+}
+
 fn furniture_pool(
     dir: Option<&Path>,
     seed: u64,
@@ -263,16 +278,7 @@ fn furniture_pool(
             return Ok(FurniturePool::default());
         }
     };
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .with_context(|| format!("{}", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.extension()
-                .and_then(|e| e.to_str())
-                .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "gltf" | "glb" | "obj"))
-        })
-        .collect();
-    files.sort();
+    let files = furniture_files(&dir)?;
     let mut objects = Vec::new();
     for f in &files {
         let scene = hsi_core::io::load_scene(f, &hsi_core::io::ImportOptions::default())

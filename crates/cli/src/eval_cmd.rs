@@ -67,16 +67,7 @@ pub enum EvalCommand {
 }
 
 fn user_pool(dir: &Path, scale_cm: bool) -> Result<FurniturePool> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-        .with_context(|| format!("{}: cannot read the furniture folder", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.extension()
-                .and_then(|e| e.to_str())
-                .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "gltf" | "glb" | "obj"))
-        })
-        .collect();
-    files.sort();
+    let files = crate::dataset_cmd::furniture_files(dir)?;
     let options = hsi_core::io::ImportOptions {
         unit_scale: scale_cm.then_some(0.01),
         ..Default::default()
