@@ -20,7 +20,7 @@ bad=$(echo "$core_deps" | grep -E "$forbidden_in_core" || true)
 if [ -n "$bad" ]; then
   echo "layering: hsi-core must not depend on: $(echo $bad)"; status=1
 fi
-for crate in hsi-sdf hsi-navmesh hsi-motionnet hsi-physics-policy hsi-fitting hsi-cli; do
+for crate in hsi-onnx hsi-sdf hsi-navmesh hsi-motionnet hsi-physics-policy hsi-fitting hsi-cli; do
   crate_deps=$(deps_of "$crate")
   bad=$(echo "$crate_deps" | grep -E "$forbidden_outside_viewer" || true)
   if [ -n "$bad" ]; then

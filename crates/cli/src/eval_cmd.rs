@@ -22,51 +22,60 @@ pub enum TaskArg {
     Locomotion,
 }
 
+/// The arguments of `hsi eval samp`.
+#[derive(Debug, clap::Args)]
+pub struct SampArgs {
+    /// What each trial asks: sit on a seat, lie on a bed or sofa, or walk to a point.
+    #[arg(long, value_enum, default_value_t = TaskArg::Sit)]
+    pub task: TaskArg,
+    /// Trials (4 per generated room).
+    #[arg(long, default_value_t = 100)]
+    pub trials: usize,
+    /// Seeds the rooms, starts, goals and latent samples; same seed, same report.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// `heldout` (procedural furniture in rooms of evaluation seeds) or a folder of
+    /// OBJ/glTF furniture swapped into those rooms (anchors estimated when missing).
+    #[arg(long, default_value = "heldout")]
+    pub objects: String,
+    /// The furniture folder's files are in centimetres.
+    #[arg(long)]
+    pub scale_cm: bool,
+    /// Model folder (SAMP layout); default: the shipped models.
+    #[arg(long)]
+    pub models: Option<PathBuf>,
+    /// Time limit per trial, seconds.
+    #[arg(long, default_value_t = 30.0)]
+    pub max_seconds: f32,
+    /// Intra-op threads of ONNX Runtime.
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+    /// PNG of the root trajectories in the first rooms.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Also write the full report (per trial) here.
+    #[arg(long)]
+    pub output: Option<PathBuf>,
+    /// Print the summary as JSON (success_rate, execution_time_s, position_error_cm,
+    /// rotation_error_deg, penetration_frames_pct, penetration_mean_cm, foot_skating_cm,
+    /// apd, trials, seed, ...).
+    #[arg(long)]
+    pub json: bool,
+}
+
 #[derive(Debug, Subcommand)]
 pub enum EvalCommand {
     /// Evaluate the SAMP controller in generated rooms never used for training: goal mode to
     /// a sit or lie target (GoalNet goal, navmesh path) or a walk to a point.
-    Samp {
-        /// What each trial asks: sit on a seat, lie on a bed or sofa, or walk to a point.
-        #[arg(long, value_enum, default_value_t = TaskArg::Sit)]
-        task: TaskArg,
-        /// Trials (4 per generated room).
-        #[arg(long, default_value_t = 100)]
-        trials: usize,
-        /// Seeds the rooms, starts, goals and latent samples; same seed, same report.
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        /// `heldout` (procedural furniture in rooms of evaluation seeds) or a folder of
-        /// OBJ/glTF furniture swapped into those rooms (anchors estimated when missing).
-        #[arg(long, default_value = "heldout")]
-        objects: String,
-        /// The furniture folder's files are in centimetres.
-        #[arg(long)]
-        scale_cm: bool,
-        /// Model folder (SAMP layout); default: the shipped models.
-        #[arg(long)]
-        models: Option<PathBuf>,
-        /// Time limit per trial, seconds.
-        #[arg(long, default_value_t = 30.0)]
-        max_seconds: f32,
-        /// Intra-op threads of ONNX Runtime.
-        #[arg(long, default_value_t = 1)]
-        threads: usize,
-        /// PNG of the root trajectories in the first rooms.
-        #[arg(long)]
-        plot: Option<PathBuf>,
-        /// Also write the full report (per trial) here.
-        #[arg(long)]
-        output: Option<PathBuf>,
-        /// Print the summary as JSON (success_rate, execution_time_s, position_error_cm,
-        /// rotation_error_deg, penetration_frames_pct, penetration_mean_cm, foot_skating_cm,
-        /// apd, trials, seed, ...).
-        #[arg(long)]
-        json: bool,
-    },
+    Samp(SampArgs),
+    /// Evaluate an InterPhys policy (physics humanoid) on held-out objects: success rate,
+    /// execution time and precision over trials of up to 20 s, optionally perturbed.
+    Interphys(crate::eval_interphys::InterphysArgs),
 }
 
-fn user_pool(dir: &Path, scale_cm: bool) -> Result<FurniturePool> {
+/// The objects of every OBJ/glTF file in `dir` that have (or get, by estimation) a seat or
+/// bed anchor; the others are reported and skipped.
+pub fn furniture_with_anchors(dir: &Path, scale_cm: bool) -> Result<Vec<hsi_core::SceneObject>> {
     let files = crate::dataset_cmd::furniture_files(dir)?;
     let options = hsi_core::io::ImportOptions {
         unit_scale: scale_cm.then_some(0.01),
@@ -93,6 +102,17 @@ fn user_pool(dir: &Path, scale_cm: bool) -> Result<FurniturePool> {
             objects.push(o);
         }
     }
+    if objects.is_empty() {
+        bail!(
+            "{}: no OBJ/glTF furniture with a seat or bed surface",
+            dir.display()
+        );
+    }
+    Ok(objects)
+}
+
+fn user_pool(dir: &Path, scale_cm: bool) -> Result<FurniturePool> {
+    let objects = furniture_with_anchors(dir, scale_cm)?;
     let pool = FurniturePool::new(objects, |_| true);
     if pool.is_empty() {
         bail!(
@@ -175,7 +195,11 @@ fn draw_trajectories(report: &EvalReport, pool: &FurniturePool, path: &Path) -> 
 }
 
 pub fn run(cmd: EvalCommand) -> Result<ExitCode> {
-    let EvalCommand::Samp {
+    let a = match cmd {
+        EvalCommand::Interphys(a) => return crate::eval_interphys::run(a),
+        EvalCommand::Samp(a) => a,
+    };
+    let SampArgs {
         task,
         trials,
         seed,
@@ -187,7 +211,7 @@ pub fn run(cmd: EvalCommand) -> Result<ExitCode> {
         plot,
         output,
         json,
-    } = cmd;
+    } = a;
     let task = match task {
         TaskArg::Sit => Task::Sit,
         TaskArg::Lie => Task::Lie,

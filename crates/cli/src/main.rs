@@ -3,6 +3,7 @@
 mod body_cmd;
 mod dataset_cmd;
 mod eval_cmd;
+mod eval_interphys;
 mod motion_cmd;
 mod navmesh_cmd;
 mod plan;

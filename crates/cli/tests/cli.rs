@@ -851,3 +851,66 @@ fn eval_samp_reports_the_issue_keys_and_draws_trajectories() {
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("no OBJ/glTF furniture"));
 }
+
+#[test]
+fn eval_interphys_reports_the_table_keys() {
+    let out = hsi_ok(&[
+        "eval",
+        "interphys",
+        "--task",
+        "lie",
+        "--trials",
+        "3",
+        "--seed",
+        "2",
+        "--policy",
+        "zero",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "success_rate",
+        "execution_time_s",
+        "precision_cm",
+        "trials",
+        "seed",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}: {v}");
+    }
+    assert_eq!(v["trials"], 3);
+    assert_eq!(v["seed"], 2);
+    assert_eq!(v["task"], "lie");
+    // The zero action kneels and falls at once: nothing succeeds.
+    assert_eq!(v["success_rate"], 0.0);
+}
+
+#[test]
+fn eval_interphys_rejects_bad_policies_and_objects() {
+    let out = hsi(&[
+        "eval",
+        "interphys",
+        "--task",
+        "sit",
+        "--trials",
+        "2",
+        "--policy",
+        "/nonexistent/policy",
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("/nonexistent/policy/model_card.json"), "{err}");
+    let out = hsi(&[
+        "eval",
+        "interphys",
+        "--task",
+        "carry",
+        "--trials",
+        "2",
+        "--policy",
+        "zero",
+        "--objects",
+        "/tmp",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("carry"));
+}

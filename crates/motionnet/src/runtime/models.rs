@@ -4,11 +4,10 @@
 //! Inputs are normalised and outputs un-normalised here, in buffers the model owns, so a step
 //! allocates nothing once the largest batch has been seen.
 
-use super::library::OrtLibrary;
 use crate::error::{MotionNetError, Result};
 use crate::features::layout::{GOAL_NET_OUTPUT_DIM, STATE_DIM, VOXEL_DIM};
-use ort::session::Session;
-use ort::value::TensorRef;
+use hsi_onnx::OrtLibrary;
+use hsi_onnx::ort::session::Session;
 use std::path::{Path, PathBuf};
 
 /// Mean and standard deviation per dimension (a std of 0 reads as 1, as SAMP_Training).
@@ -97,17 +96,9 @@ fn model_err(src: &Source, reason: impl Into<String>) -> MotionNetError {
 }
 
 fn open(lib: &OrtLibrary, src: &Source, threads: usize) -> Result<Session> {
-    let err = |e: String| model_err(src, e);
-    let builder = Session::builder(&lib.env).map_err(|e| err(e.to_string()))?;
-    let mut builder = builder
-        .with_intra_threads(threads.max(1))
-        .map_err(|e| err(e.to_string()))?
-        .with_inter_threads(1)
-        .map_err(|e| err(e.to_string()))?;
     match src {
-        Source::File(p) => builder.commit_from_file(p),
+        Source::File(p) => hsi_onnx::open_session(lib, p, threads).map_err(|e| model_err(src, e)),
     }
-    .map_err(|e| err(e.to_string()))
 }
 
 /// Checks input `index` is named `name`, float, rank 2 with last dim `dim` (or dynamic) and
@@ -119,45 +110,7 @@ fn check_input(
     name: &str,
     dim: Option<usize>,
 ) -> Result<usize> {
-    let inputs = session.inputs();
-    let Some(i) = inputs.get(index) else {
-        return Err(model_err(
-            src,
-            format!(
-                "has {} inputs, expected input {index} `{name}`",
-                inputs.len()
-            ),
-        ));
-    };
-    if i.name() != name {
-        return Err(model_err(
-            src,
-            format!("input {index} is `{}`, expected `{name}`", i.name()),
-        ));
-    }
-    let shape = i
-        .dtype()
-        .tensor_shape()
-        .ok_or_else(|| model_err(src, format!("input `{name}` is not a tensor")))?;
-    let dims: Vec<i64> = shape.iter().copied().collect();
-    if dims.len() != 2 {
-        return Err(model_err(
-            src,
-            format!("input `{name}` has shape {dims:?}, expected [batch, n]"),
-        ));
-    }
-    let last = dims[1];
-    match dim {
-        Some(d) if last != d as i64 => Err(model_err(
-            src,
-            format!("input `{name}` has shape {dims:?}, expected [batch, {d}]"),
-        )),
-        _ if last <= 0 => Err(model_err(
-            src,
-            format!("input `{name}` has a dynamic width {dims:?}"),
-        )),
-        _ => Ok(last as usize),
-    }
+    hsi_onnx::input_width(session, index, name, dim).map_err(|e| model_err(src, e))
 }
 
 fn run_into(
@@ -166,29 +119,7 @@ fn run_into(
     inputs: Vec<(&'static str, [usize; 2], &[f32])>,
     out: &mut [f32],
 ) -> Result<()> {
-    let mut values = Vec::with_capacity(inputs.len());
-    for (name, shape, data) in inputs {
-        let t =
-            TensorRef::from_array_view((shape, data)).map_err(|e| model_err(src, e.to_string()))?;
-        values.push((
-            std::borrow::Cow::Borrowed(name),
-            ort::session::SessionInputValue::from(t),
-        ));
-    }
-    let outputs = session
-        .run(values)
-        .map_err(|e| model_err(src, e.to_string()))?;
-    let (_, y) = outputs[0]
-        .try_extract_tensor::<f32>()
-        .map_err(|e| model_err(src, e.to_string()))?;
-    if y.len() != out.len() {
-        return Err(model_err(
-            src,
-            format!("output has {} values, expected {}", y.len(), out.len()),
-        ));
-    }
-    out.copy_from_slice(y);
-    Ok(())
+    hsi_onnx::run_into(session, inputs, out).map_err(|e| model_err(src, e))
 }
 
 /// MotionNet's decoder: (z, X, I) -> Y, batched.
@@ -358,7 +289,7 @@ impl SampModels {
     /// Loads `motionnet.onnx`/`MotionNet.onnx`, `goalnet.onnx`/`GoalNet.onnx` and
     /// `norm_data/` from `folder` (SAMP's names work), with `threads` intra-op threads.
     pub fn load(folder: &Path, threads: usize) -> Result<SampModels> {
-        let lib = OrtLibrary::load()?;
+        let lib = OrtLibrary::load().map_err(|e| MotionNetError::Runtime(e.0))?;
         let mpath = first_existing(folder, &["motionnet.onnx", "MotionNet.onnx"])?;
         let gpath = first_existing(folder, &["goalnet.onnx", "GoalNet.onnx"])?;
         let norm = folder.join("norm_data");

@@ -3,7 +3,7 @@
 //! `scripts/fetch-onnxruntime.sh` (in a source checkout) unpacks it from the `onnxruntime`
 //! PyPI wheel into the cache folder searched here. `HSI_NO_FETCH=1` turns that off.
 
-use crate::error::{MotionNetError, Result};
+use crate::{OnnxError, Result};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -14,7 +14,7 @@ pub const ORT_VERSION: &str = "1.31.1";
 /// environment is created once and shared; sessions hold a handle to it.
 #[derive(Clone)]
 pub struct OrtLibrary {
-    pub(crate) env: ort::environment::Environment,
+    pub env: ort::environment::Environment,
     pub path: PathBuf,
 }
 
@@ -54,7 +54,7 @@ pub fn find_onnxruntime() -> Result<PathBuf> {
         return if p.is_file() {
             Ok(p)
         } else {
-            Err(MotionNetError::Runtime(format!(
+            Err(OnnxError(format!(
                 "ORT_DYLIB_PATH={} is not a file",
                 p.display()
             )))
@@ -63,7 +63,7 @@ pub fn find_onnxruntime() -> Result<PathBuf> {
     let dir = cache_dir().map(|c| c.join("onnxruntime").join(ORT_VERSION));
     match dir.as_deref().and_then(library_in) {
         Some(p) => Ok(p),
-        None => Err(MotionNetError::Runtime(format!(
+        None => Err(OnnxError(format!(
             "ONNX Runtime library not found in {}; run scripts/fetch-onnxruntime.sh (it takes the \
              onnxruntime {ORT_VERSION} wheel from PyPI) or set ORT_DYLIB_PATH",
             dir.map(|d| d.display().to_string())
@@ -94,9 +94,9 @@ pub fn find_or_fetch_onnxruntime() -> Result<PathBuf> {
         .arg(&script)
         .stdout(std::process::Stdio::null())
         .status()
-        .map_err(|e| MotionNetError::Runtime(format!("{}: {e}", script.display())))?;
+        .map_err(|e| OnnxError(format!("{}: {e}", script.display())))?;
     if !status.success() {
-        return Err(MotionNetError::Runtime(format!(
+        return Err(OnnxError(format!(
             "{} failed ({status}); {missing}",
             script.display()
         )));
@@ -120,6 +120,6 @@ impl OrtLibrary {
                 Ok(OrtLibrary { env, path })
             })
             .clone()
-            .map_err(MotionNetError::Runtime)
+            .map_err(OnnxError)
     }
 }

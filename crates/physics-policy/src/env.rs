@@ -1,0 +1,598 @@
+//! One training or evaluation environment: episode set-up (object randomisation, reference
+//! state initialisation), 30 Hz control over four 120 Hz physics steps, rewards, early
+//! termination, success bookkeeping and perturbations. Every episode draws from its own seeded
+//! stream, so a run with the same seed replays exactly.
+
+use crate::error::{PolicyError, Result};
+use crate::humanoid::{DOF_COUNT, HumanoidSpec};
+use crate::objects::{ObjectAsset, ObjectSource, Placement, procedural};
+use crate::reference::ReferenceMotion;
+use crate::sim::{BodyStates, HumanoidSim, SimConfig};
+use crate::state::{CHAR_OBJ_OBS, CHAR_OBS, character_features, object_features};
+use crate::task::{self, Goal, TaskKind};
+use glam::{Quat, Vec3};
+use hsi_core::anchor::{Anchor, AnchorKind};
+use hsi_core::motion::PhysPose;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::sync::Arc;
+
+/// Physics steps per control step.
+pub const SUBSTEPS: usize = (crate::PHYSICS_HZ / crate::CONTROL_HZ) as usize;
+/// Perturbations: projectiles per episode, their mass, radius and speed.
+pub const PROJECTILES: usize = 20;
+pub const PROJECTILE_KG: f32 = 1.2;
+pub const PROJECTILE_RADIUS_M: f32 = 0.08;
+pub const PROJECTILE_SPEED_M_S: f32 = 8.0;
+
+/// The settings of an environment (validated by [`EnvConfig::validate`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnvConfig {
+    pub task: TaskKind,
+    pub seed: u64,
+    /// Episode length, seconds (training: 10 s for sit and lie, 15 s for carry).
+    pub episode_s: f32,
+    /// Probability of starting from a reference state (else the rest pose, standing).
+    pub rsi_probability: f32,
+    /// Object distance from the character's start, metres.
+    pub distance_m: (f32, f32),
+    /// Uniform furniture scale.
+    pub scale: (f32, f32),
+    /// Box size factor per axis, of [`BOX_BASE_M`].
+    pub box_scale: (f32, f32),
+    pub box_mass_kg: (f32, f32),
+    /// Projectiles and a moved object mid-task.
+    pub perturb: bool,
+    /// Strength of the training helper (see `HumanoidSim::set_assist`); 0 when evaluating.
+    pub assist: f32,
+    /// End the episode when the character falls.
+    pub early_termination: bool,
+    pub objects: ObjectSource,
+    pub sim: SimConfig,
+}
+
+/// Carry box base size (50 x 35 x 30 cm: width, height, depth).
+pub const BOX_BASE_M: Vec3 = Vec3::new(0.5, 0.30, 0.35);
+
+impl EnvConfig {
+    pub fn new(task: TaskKind, seed: u64) -> EnvConfig {
+        EnvConfig {
+            task,
+            seed,
+            episode_s: task.episode_s(),
+            rsi_probability: 0.5,
+            distance_m: (1.0, 10.0),
+            scale: (0.8, 1.2),
+            box_scale: (0.5, 1.5),
+            box_mass_kg: (5.0, 26.0),
+            perturb: false,
+            assist: 0.0,
+            early_termination: true,
+            objects: ObjectSource::Procedural { held_out: false },
+            sim: SimConfig::default(),
+        }
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        let range = |name: &str, r: (f32, f32), lo: f32| {
+            if !(r.0.is_finite() && r.1.is_finite() && r.0 >= lo && r.0 <= r.1) {
+                return Err(PolicyError::Config(format!(
+                    "{name} {r:?} must be an ordered range >= {lo}"
+                )));
+            }
+            Ok(())
+        };
+        range("distance_m", self.distance_m, 0.0)?;
+        range("scale", self.scale, 0.05)?;
+        range("box_scale", self.box_scale, 0.05)?;
+        range("box_mass_kg", self.box_mass_kg, 0.1)?;
+        if !(self.episode_s.is_finite() && self.episode_s > 0.0) {
+            return Err(PolicyError::Config(format!(
+                "episode_s {} must be positive",
+                self.episode_s
+            )));
+        }
+        if !(0.0..=1.0).contains(&self.rsi_probability) {
+            return Err(PolicyError::Config(format!(
+                "rsi_probability {} must lie in [0, 1]",
+                self.rsi_probability
+            )));
+        }
+        if let ObjectSource::Assets(a) = &self.objects {
+            let kind = anchor_kind(self.task);
+            if !self.task.is_carry() && !a.iter().any(|o| o.has(kind)) {
+                return Err(PolicyError::Config(format!(
+                    "no object has a {kind:?} anchor"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+fn anchor_kind(task: TaskKind) -> AnchorKind {
+    match task {
+        TaskKind::Lie => AnchorKind::Lie,
+        _ => AnchorKind::Sit,
+    }
+}
+
+/// What one control step reports.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepInfo {
+    pub reward: f32,
+    /// The episode ended (fall, time-out or a non-finite state).
+    pub done: bool,
+    /// It ended by time-out (value bootstrapping should continue).
+    pub truncated: bool,
+    /// The goal is met at this step.
+    pub success: bool,
+    /// Time of the first success this episode, seconds.
+    pub first_success_s: Option<f32>,
+    /// Current goal distance (precision when the episode ends), metres.
+    pub goal_distance_m: f32,
+    /// The physics state was not finite (the episode was reset).
+    pub exploded: bool,
+}
+
+/// One environment.
+pub struct Env {
+    pub config: EnvConfig,
+    sim: HumanoidSim,
+    reference: Arc<ReferenceMotion>,
+    offset: [f32; DOF_COUNT],
+    scale: [f32; DOF_COUNT],
+    states: BodyStates,
+    episode: u64,
+    rng: ChaCha8Rng,
+    step_index: u32,
+    max_steps: u32,
+    goal: Goal,
+    /// The furniture's (or box's) centre and rotation for the observation.
+    object: (Vec3, Quat),
+    asset: Option<(ObjectAsset, Placement)>,
+    box_lifted: bool,
+    first_success_s: Option<f32>,
+    projectile_steps: Vec<u32>,
+    move_step: Option<u32>,
+    targets: [f32; DOF_COUNT],
+}
+
+impl Env {
+    pub fn new(config: EnvConfig, reference: Arc<ReferenceMotion>) -> Result<Env> {
+        config.validate()?;
+        let spec = HumanoidSpec::amp();
+        let (offset, scale) = spec.action_offset_scale();
+        let sim = HumanoidSim::new(spec, config.sim);
+        let reference = Arc::new(reference.only(&crate::reference::START_CLIPS));
+        let max_steps = (config.episode_s * crate::CONTROL_HZ as f32)
+            .round()
+            .max(1.0) as u32;
+        let mut env = Env {
+            rng: ChaCha8Rng::seed_from_u64(config.seed),
+            config,
+            sim,
+            reference,
+            offset,
+            scale,
+            states: BodyStates::default(),
+            episode: 0,
+            step_index: 0,
+            max_steps,
+            goal: Goal::Carry { target: Vec3::ZERO },
+            object: (Vec3::ZERO, Quat::IDENTITY),
+            asset: None,
+            box_lifted: false,
+            first_success_s: None,
+            projectile_steps: Vec::new(),
+            move_step: None,
+            targets: [0.0; DOF_COUNT],
+        };
+        env.reset();
+        Ok(env)
+    }
+
+    pub fn obs_dim(&self) -> usize {
+        self.config.task.obs_dim()
+    }
+
+    pub(crate) fn clear_assist(&mut self) {
+        self.sim.set_assist(0.0);
+    }
+
+    /// The humanoid's body states now.
+    pub fn states(&self) -> &BodyStates {
+        &self.states
+    }
+
+    pub fn goal(&self) -> &Goal {
+        &self.goal
+    }
+
+    /// The furniture of this episode and where it stands (sit and lie).
+    pub fn furniture(&self) -> Option<&(ObjectAsset, Placement)> {
+        self.asset.as_ref()
+    }
+
+    pub fn sim(&self) -> &HumanoidSim {
+        &self.sim
+    }
+
+    /// Episodes started so far (including the current one).
+    pub fn episode(&self) -> u64 {
+        self.episode
+    }
+
+    /// Seconds into the episode.
+    pub fn time_s(&self) -> f32 {
+        self.step_index as f32 / crate::CONTROL_HZ as f32
+    }
+
+    /// Starts a new episode (its randomness comes from the seed and the episode number).
+    pub fn reset(&mut self) {
+        self.episode += 1;
+        self.rng = ChaCha8Rng::seed_from_u64(mix(self.config.seed, self.episode));
+        self.step_index = 0;
+        self.first_success_s = None;
+        self.box_lifted = false;
+        self.sim.clear_projectiles();
+        self.sim.clear_furniture();
+        self.sim.remove_box();
+        self.asset = None;
+        // The character: at the origin, random heading, rest pose or a reference state.
+        let yaw = self
+            .rng
+            .random_range(-std::f32::consts::PI..std::f32::consts::PI);
+        let rsi = self.rng.random::<f32>() < self.config.rsi_probability;
+        let start = if rsi {
+            self.reference.sample(&mut self.rng, Vec3::ZERO, yaw)
+        } else {
+            None
+        };
+        match start {
+            Some(r) => self.sim.set_pose(&r.pose, Some((&r.prev, r.fps))),
+            None => {
+                let mut p = PhysPose {
+                    root_translation: Vec3::Y * self.sim.spec.stand_height_m,
+                    rotations: [Quat::IDENTITY; 15],
+                };
+                p.rotations[0] = Quat::from_rotation_y(yaw);
+                self.sim.set_pose(&p, None);
+            }
+        }
+        self.targets = [0.0; DOF_COUNT];
+        self.sim.set_pd_targets(&self.targets);
+        self.sim.read(&mut self.states);
+        // The object.
+        if self.config.task.is_carry() {
+            self.place_box();
+        } else {
+            self.place_furniture();
+        }
+        // Perturbations.
+        self.projectile_steps.clear();
+        self.move_step = None;
+        if self.config.perturb {
+            for _ in 0..PROJECTILES {
+                self.projectile_steps
+                    .push(self.rng.random_range(1..self.max_steps));
+            }
+            self.projectile_steps.sort_unstable();
+            self.move_step = Some(
+                self.rng
+                    .random_range(self.max_steps / 5..self.max_steps / 2 + 1),
+            );
+        }
+    }
+
+    fn random_spot(&mut self, avoid_radius: f32) -> Vec3 {
+        let root = self.states.position[0];
+        let (lo, hi) = self.config.distance_m;
+        let d = self.rng.random_range(lo..=hi).max(avoid_radius);
+        let a = self
+            .rng
+            .random_range(-std::f32::consts::PI..std::f32::consts::PI);
+        Vec3::new(root.x + d * a.sin(), 0.0, root.z + d * a.cos())
+    }
+
+    fn place_furniture(&mut self) {
+        let kind = anchor_kind(self.config.task);
+        let asset = match &self.config.objects {
+            ObjectSource::Procedural { held_out } => {
+                let mut r = if *held_out {
+                    ChaCha8Rng::seed_from_u64(mix(self.config.seed ^ 0x4e1d0, self.episode))
+                } else {
+                    ChaCha8Rng::seed_from_u64(mix(self.config.seed ^ 0x7a41, self.episode))
+                };
+                procedural(kind, &mut r)
+            }
+            ObjectSource::Assets(list) => {
+                let ok: Vec<&ObjectAsset> = list.iter().filter(|o| o.has(kind)).collect();
+                (!ok.is_empty()).then(|| ok[self.rng.random_range(0..ok.len())].clone())
+            }
+        };
+        let Some(asset) = asset else {
+            // Nothing to sit on: an unreachable goal (never happens with validated configs).
+            self.goal = Goal::Carry {
+                target: Vec3::new(0.0, -10.0, 0.0),
+            };
+            return;
+        };
+        let scale = self
+            .rng
+            .random_range(self.config.scale.0..=self.config.scale.1);
+        let (center, size) = asset.bounds();
+        let radius = 0.5 * (size.x * size.x + size.z * size.z).sqrt() * scale + 0.4;
+        let spot = self.random_spot(radius);
+        let yaw = self
+            .rng
+            .random_range(-std::f32::consts::PI..std::f32::consts::PI);
+        let placement = Placement {
+            translation: spot,
+            rotation: Quat::from_rotation_y(yaw),
+            scale,
+        };
+        self.set_furniture(asset, placement, center, size);
+    }
+
+    fn set_furniture(
+        &mut self,
+        asset: ObjectAsset,
+        placement: Placement,
+        center: Vec3,
+        size: Vec3,
+    ) {
+        let kind = anchor_kind(self.config.task);
+        let verts: Vec<Vec3> = asset
+            .positions
+            .iter()
+            .map(|p| placement.apply(*p))
+            .collect();
+        self.sim.clear_furniture();
+        self.sim.add_static_mesh(verts, asset.indices.clone());
+        let anchors: Vec<&Anchor> = asset.anchors.iter().filter(|a| a.kind() == kind).collect();
+        let Some(&&anchor) = anchors.get(self.rng.random_range(0..anchors.len().max(1))) else {
+            return;
+        };
+        let world = anchor.transformed(&placement.matrix());
+        let c = placement.apply(center);
+        self.goal = task::goal_for_anchor(&world, c, size * placement.scale, placement.rotation);
+        self.object = (c, placement.rotation);
+        self.asset = Some((asset, placement));
+    }
+
+    fn place_box(&mut self) {
+        let c = self.config.clone();
+        let (s0, s1) = c.box_scale;
+        let size = BOX_BASE_M
+            * Vec3::new(
+                self.rng.random_range(s0..=s1),
+                self.rng.random_range(s0..=s1),
+                self.rng.random_range(s0..=s1),
+            );
+        let mass = self.rng.random_range(c.box_mass_kg.0..=c.box_mass_kg.1);
+        let spot = self.random_spot(0.8);
+        let yaw = self
+            .rng
+            .random_range(-std::f32::consts::PI..std::f32::consts::PI);
+        let rot = Quat::from_rotation_y(yaw);
+        let at = spot + Vec3::Y * (size.y * 0.5);
+        self.sim.set_box(size, mass, at, rot);
+        // The target: 1-10 m from the box.
+        let (lo, hi) = c.distance_m;
+        let d = self.rng.random_range(lo..=hi);
+        let a = self
+            .rng
+            .random_range(-std::f32::consts::PI..std::f32::consts::PI);
+        let target = at + Vec3::new(d * a.sin(), 0.0, d * a.cos());
+        self.goal = Goal::Carry { target };
+        self.object = (at, rot);
+    }
+
+    /// One control step: `action` (28 numbers, AMP's normalised PD targets) for 1/30 s. Writes
+    /// the next observation to `obs` (after an automatic reset when the episode ended) and the
+    /// discriminator features of the reached state (before any reset) to `amp`.
+    pub fn step(&mut self, action: &[f32], obs: &mut [f32], amp: &mut [f32]) -> Result<StepInfo> {
+        if action.len() != DOF_COUNT {
+            return Err(PolicyError::Buffer {
+                what: "action",
+                got: action.len(),
+                want: DOF_COUNT,
+            });
+        }
+        if obs.len() != self.obs_dim() {
+            return Err(PolicyError::Buffer {
+                what: "observation",
+                got: obs.len(),
+                want: self.obs_dim(),
+            });
+        }
+        if amp.len() != CHAR_OBJ_OBS {
+            return Err(PolicyError::Buffer {
+                what: "amp features",
+                got: amp.len(),
+                want: CHAR_OBJ_OBS,
+            });
+        }
+        for ((t, &a), (o, sc)) in self
+            .targets
+            .iter_mut()
+            .zip(action)
+            .zip(self.offset.iter().zip(&self.scale))
+        {
+            *t = o + sc * if a.is_finite() { a } else { 0.0 };
+        }
+        self.sim.set_pd_targets(&self.targets);
+        self.perturb();
+        for _ in 0..SUBSTEPS {
+            if self.config.assist > 0.0 {
+                self.sim.set_assist(self.config.assist);
+            }
+            self.sim.step();
+        }
+        self.step_index += 1;
+        self.sim.read(&mut self.states);
+        let mut info = StepInfo::default();
+        if !crate::state::is_finite(&self.states) {
+            info.exploded = true;
+            info.done = true;
+            amp.fill(0.0);
+            self.reset();
+            self.observe(obs);
+            return Ok(info);
+        }
+        let bx = self.sim.box_state();
+        if let Some(b) = bx {
+            self.object = (b.position, b.rotation);
+        }
+        self.features(amp);
+        info.reward = match self.goal {
+            Goal::Furniture {
+                center,
+                pelvis,
+                head: None,
+                ..
+            } => task::sit_reward(&self.states, center, pelvis),
+            Goal::Furniture {
+                center,
+                pelvis,
+                head: Some(h),
+                ..
+            } => task::lie_reward(&self.states, center, pelvis, h),
+            Goal::Carry { target } => {
+                let b = bx.map_or((Vec3::ZERO, Vec3::ZERO), |b| (b.position, b.linvel));
+                task::carry_reward(&self.states, b.0, b.1, target)
+            }
+        };
+        info.goal_distance_m =
+            task::goal_distance(&self.goal, &self.states, bx.map(|b| b.position));
+        info.success = info.goal_distance_m < task::success_radius(self.config.task);
+        if info.success && self.first_success_s.is_none() {
+            self.first_success_s = Some(self.time_s());
+        }
+        info.first_success_s = self.first_success_s;
+        let mut fell = self.config.early_termination && task::has_fallen(&self.states);
+        if let (Some(b), Goal::Carry { target }) = (bx, self.goal) {
+            let bottom = b.position.y - 0.5 * b.size_m.y;
+            self.box_lifted |= bottom > 0.2;
+            let far =
+                Vec3::new(b.position.x - target.x, 0.0, b.position.z - target.z).length() > 0.5;
+            fell |= self.config.early_termination && self.box_lifted && bottom < 0.05 && far;
+        }
+        let timeout = self.step_index >= self.max_steps;
+        info.done = fell || timeout;
+        info.truncated = timeout && !fell;
+        if info.done {
+            self.reset();
+        }
+        self.observe(obs);
+        Ok(info)
+    }
+
+    fn perturb(&mut self) {
+        while self.projectile_steps.first() == Some(&self.step_index) {
+            self.projectile_steps.remove(0);
+            let target = self.states.com[self.rng.random_range(0..3usize)];
+            let a = self
+                .rng
+                .random_range(-std::f32::consts::PI..std::f32::consts::PI);
+            let from = target
+                + Vec3::new(
+                    2.0 * a.sin(),
+                    self.rng.random_range(-0.3..0.5),
+                    2.0 * a.cos(),
+                );
+            let v = (target - from).normalize_or_zero() * PROJECTILE_SPEED_M_S;
+            self.sim
+                .launch_projectile(from, v, PROJECTILE_KG, PROJECTILE_RADIUS_M);
+        }
+        if self.move_step == Some(self.step_index) {
+            self.move_step = None;
+            let shift = Vec3::new(
+                self.rng.random_range(-1.0..1.0),
+                0.0,
+                self.rng.random_range(-1.0..1.0),
+            );
+            let turn = Quat::from_rotation_y(self.rng.random_range(-0.8..0.8));
+            match self.goal {
+                Goal::Carry { target } => {
+                    self.goal = Goal::Carry {
+                        target: target + shift,
+                    }
+                }
+                Goal::Furniture { .. } => {
+                    if let Some((asset, mut p)) = self.asset.take() {
+                        p.translation += shift;
+                        p.rotation = turn * p.rotation;
+                        let (c, s) = asset.bounds();
+                        self.set_furniture(asset, p, c, s);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Character and object features (the first 114 observation entries, and the
+    /// discriminator's per-step features).
+    pub fn features(&self, out: &mut [f32]) {
+        character_features(&self.sim.spec, &self.states, &mut out[..CHAR_OBS]);
+        object_features(
+            &self.states,
+            self.object.0,
+            self.object.1,
+            &mut out[CHAR_OBS..CHAR_OBJ_OBS],
+        );
+    }
+
+    /// The full observation of the current state.
+    pub fn observe(&self, out: &mut [f32]) {
+        self.features(&mut out[..CHAR_OBJ_OBS]);
+        let (size, mass) = self
+            .sim
+            .box_state()
+            .map_or((Vec3::ZERO, 0.0), |b| (b.size_m, b.mass_kg));
+        task::goal_features(
+            self.config.task,
+            &self.goal,
+            &self.states,
+            size,
+            mass,
+            &mut out[CHAR_OBJ_OBS..],
+        );
+    }
+}
+
+/// Character and object features (114) of `states` with the object at `object`.
+pub fn write_features(
+    sim: &HumanoidSim,
+    states: &BodyStates,
+    object: (Vec3, Quat),
+    out: &mut [f32],
+) {
+    character_features(&sim.spec, states, &mut out[..CHAR_OBS]);
+    object_features(states, object.0, object.1, &mut out[CHAR_OBS..CHAR_OBJ_OBS]);
+}
+
+/// The policy's observation: features, then the goal of `task` (see [`crate::state`]).
+pub fn write_observation(
+    task: TaskKind,
+    sim: &HumanoidSim,
+    states: &BodyStates,
+    object: (Vec3, Quat),
+    goal: &Goal,
+    out: &mut [f32],
+) {
+    write_features(sim, states, object, &mut out[..CHAR_OBJ_OBS]);
+    let (size, mass) = sim
+        .box_state()
+        .map_or((Vec3::ZERO, 0.0), |b| (b.size_m, b.mass_kg));
+    task::goal_features(task, goal, states, size, mass, &mut out[CHAR_OBJ_OBS..]);
+}
+
+/// SplitMix64 of a seed and a counter.
+pub fn mix(seed: u64, n: u64) -> u64 {
+    let mut z = seed ^ n.wrapping_mul(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}

@@ -1,0 +1,128 @@
+//! Closed-loop evaluation in the form of the dissertation's Tables 6.1 and 6.2: success rate,
+//! execution time (to the first success) and precision (final goal distance of successful
+//! trials), over trials that each run one episode of up to 20 s on held-out objects.
+
+use crate::env::{EnvConfig, mix};
+use crate::error::Result;
+use crate::humanoid::DOF_COUNT;
+use crate::policy::Policy;
+use crate::reference::ReferenceMotion;
+use crate::vec_env::VecEnv;
+use serde::Serialize;
+use std::sync::Arc;
+
+/// Trials stepped together.
+pub const EVAL_BATCH: usize = 256;
+/// Time limit of a trial (the dissertation's 20 s).
+pub const EVAL_EPISODE_S: f32 = 20.0;
+
+/// One trial's outcome.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Trial {
+    pub success: bool,
+    pub execution_time_s: Option<f32>,
+    pub final_distance_m: f32,
+    pub fell: bool,
+}
+
+/// The report (`hsi eval interphys --json` prints it).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EvalReport {
+    pub task: String,
+    pub trials: usize,
+    pub seed: u64,
+    pub perturb: bool,
+    pub objects: String,
+    pub success_rate: f64,
+    /// Mean time to the first success over successful trials, seconds.
+    pub execution_time_s: Option<f64>,
+    /// Mean final goal distance over successful trials, centimetres.
+    pub precision_cm: Option<f64>,
+    /// Mean final goal distance over all trials, centimetres.
+    pub final_distance_cm: f64,
+    pub fall_rate: f64,
+    pub control_steps: u64,
+    pub wall_s: f64,
+}
+
+/// Runs `trials` episodes of `config` (its episode length is set to [`EVAL_EPISODE_S`]) with
+/// `policy`; `progress(done, total)` after each batch.
+pub fn evaluate(
+    config: &EnvConfig,
+    policy: &mut dyn Policy,
+    trials: usize,
+    threads: usize,
+    reference: Arc<ReferenceMotion>,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<(EvalReport, Vec<Trial>)> {
+    let t0 = std::time::Instant::now();
+    let mut cfg = config.clone();
+    cfg.episode_s = EVAL_EPISODE_S;
+    let mut results = Vec::with_capacity(trials);
+    let mut steps = 0u64;
+    let mut chunk = 0u64;
+    while results.len() < trials {
+        let n = (trials - results.len()).min(EVAL_BATCH);
+        let mut c = cfg.clone();
+        c.seed = mix(config.seed, chunk);
+        chunk += 1;
+        let mut v = VecEnv::new(&c, n, threads, reference.clone())?;
+        let mut done: Vec<Option<Trial>> = vec![None; n];
+        let mut actions = vec![0.0f32; n * DOF_COUNT];
+        while done.iter().any(Option::is_none) {
+            policy.act(&v.obs, n, &mut actions)?;
+            v.step(&actions)?;
+            steps += n as u64;
+            for (i, info) in v.info.iter().enumerate() {
+                if info.done && done[i].is_none() {
+                    done[i] = Some(Trial {
+                        success: info.first_success_s.is_some(),
+                        execution_time_s: info.first_success_s,
+                        final_distance_m: info.goal_distance_m,
+                        fell: !info.truncated,
+                    });
+                }
+            }
+        }
+        results.extend(done.into_iter().flatten());
+        progress(results.len(), trials);
+    }
+    let n = results.len().max(1) as f64;
+    let ok: Vec<&Trial> = results.iter().filter(|t| t.success).collect();
+    let mean = |v: Vec<f64>| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
+    let report = EvalReport {
+        task: config.task.name().to_string(),
+        trials: results.len(),
+        seed: config.seed,
+        perturb: config.perturb,
+        objects: match &config.objects {
+            crate::objects::ObjectSource::Procedural { held_out: true } => {
+                "procedural-heldout".into()
+            }
+            crate::objects::ObjectSource::Procedural { held_out: false } => {
+                "procedural-train".into()
+            }
+            crate::objects::ObjectSource::Assets(a) => format!("{} meshes", a.len()),
+        },
+        success_rate: ok.len() as f64 / n,
+        execution_time_s: mean(
+            ok.iter()
+                .filter_map(|t| t.execution_time_s.map(f64::from))
+                .collect(),
+        ),
+        precision_cm: mean(
+            ok.iter()
+                .map(|t| 100.0 * t.final_distance_m as f64)
+                .collect(),
+        ),
+        final_distance_cm: results
+            .iter()
+            .map(|t| 100.0 * t.final_distance_m as f64)
+            .sum::<f64>()
+            / n,
+        fall_rate: results.iter().filter(|t| t.fell).count() as f64 / n,
+        control_steps: steps,
+        wall_s: t0.elapsed().as_secs_f64(),
+    };
+    Ok((report, results))
+}

@@ -1,0 +1,277 @@
+//! Reference motion on the physics humanoid: reference state initialisation (RSI) and the
+//! discriminator's demonstrations. Clips come from the canonical skeleton (the shipped SAMP
+//! source pack `assets/motions/samp_source.json`, mapped with `hsi_core::motion::PhysMapping`)
+//! or straight from AMP `.npy` files.
+
+use crate::error::{PolicyError, Result};
+use glam::{Quat, Vec3};
+use hsi_core::motion::{MotionClip, PhysClip, PhysMapping, PhysPose, PhysSkeleton};
+use rand::Rng;
+
+/// One clip on the physics humanoid, 30 fps or as loaded.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReferenceClip {
+    pub name: String,
+    pub fps: f32,
+    pub poses: Vec<PhysPose>,
+}
+
+/// A set of clips to initialise from.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ReferenceMotion {
+    pub clips: Vec<ReferenceClip>,
+}
+
+/// Faster pelvis motion between two frames is a discontinuity, not motion (m/s).
+pub const MAX_ROOT_SPEED_M_S: f32 = 12.0;
+
+/// A frame and the one before it (for velocities).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReferenceState {
+    pub pose: PhysPose,
+    pub prev: PhysPose,
+    pub fps: f32,
+}
+
+impl ReferenceMotion {
+    /// Splits clips where the pelvis jumps faster than [`MAX_ROOT_SPEED_M_S`] between frames
+    /// (a loop's wrap-around, a cut) and drops pieces shorter than three frames.
+    fn split_jumps(self) -> ReferenceMotion {
+        let mut clips = Vec::new();
+        for c in self.clips {
+            let mut pieces: Vec<Vec<PhysPose>> = vec![Vec::new()];
+            for p in c.poses {
+                let jump = pieces.last().and_then(|v| v.last()).is_some_and(|last| {
+                    last.root_translation.distance(p.root_translation) * c.fps > MAX_ROOT_SPEED_M_S
+                });
+                if jump {
+                    pieces.push(Vec::new());
+                }
+                if let Some(v) = pieces.last_mut() {
+                    v.push(p);
+                }
+            }
+            for (part, poses) in pieces.into_iter().enumerate() {
+                let name = if part == 0 {
+                    c.name.clone()
+                } else {
+                    format!("{}_{part}", c.name)
+                };
+                clips.push(ReferenceClip {
+                    name,
+                    fps: c.fps,
+                    poses,
+                });
+            }
+        }
+        clips.retain(|c| c.poses.len() >= 3);
+        ReferenceMotion { clips }
+    }
+
+    /// Maps canonical clips onto the physics humanoid; `rest` are the clips' rest joints with
+    /// the soles at `ground_y`.
+    pub fn from_canonical(
+        clips: &[MotionClip],
+        rest: &[Vec3; hsi_core::skeleton::JOINT_COUNT],
+        ground_y: f32,
+    ) -> ReferenceMotion {
+        let map = PhysMapping::new(&PhysSkeleton::amp(), rest, ground_y);
+        ReferenceMotion::of(clips.iter().map(|c| ReferenceClip {
+            name: c.name.clone(),
+            fps: c.fps,
+            poses: c.poses.iter().map(|p| map.phys_from_canonical(p)).collect(),
+        }))
+    }
+
+    /// AMP clips.
+    pub fn from_phys(clips: Vec<PhysClip>) -> ReferenceMotion {
+        ReferenceMotion::of(clips.into_iter().map(|c| ReferenceClip {
+            name: c.name,
+            fps: c.fps,
+            poses: c.poses,
+        }))
+    }
+
+    /// The clips, split at jumps.
+    fn of(clips: impl Iterator<Item = ReferenceClip>) -> ReferenceMotion {
+        ReferenceMotion {
+            clips: clips.collect(),
+        }
+        .split_jumps()
+    }
+
+    /// The shipped SAMP source pack on the shipped body's mean shape.
+    pub fn shipped() -> Result<ReferenceMotion> {
+        let clips: Vec<MotionClip> = serde_json::from_str(SHIPPED_PACK)
+            .map_err(|e| PolicyError::Reference(format!("samp_source.json: {e}")))?;
+        let path = hsi_core::body::BodyModel::default_path();
+        let model = hsi_core::body::BodyModel::load(&path)?;
+        let mut shape = hsi_core::body::BodyShape::default();
+        model.shape(&[], &mut shape)?;
+        Ok(ReferenceMotion::from_canonical(
+            &clips,
+            &shape.rest_joints,
+            shape.ground_y(),
+        ))
+    }
+
+    /// The clips whose names start with one of `prefixes`.
+    pub fn only(&self, prefixes: &[&str]) -> ReferenceMotion {
+        ReferenceMotion {
+            clips: self
+                .clips
+                .iter()
+                .filter(|c| prefixes.iter().any(|p| c.name.starts_with(p)))
+                .cloned()
+                .collect(),
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.clips.is_empty()
+    }
+
+    /// A random frame (not the first) of a random clip, moved so the pelvis stands over
+    /// `origin` (horizontally) and turned so the pelvis heading is `yaw`.
+    pub fn sample(&self, rng: &mut impl Rng, origin: Vec3, yaw: f32) -> Option<ReferenceState> {
+        if self.clips.is_empty() {
+            return None;
+        }
+        let c = &self.clips[rng.random_range(0..self.clips.len())];
+        let f = rng.random_range(1..c.poses.len());
+        let (pose, prev) = (c.poses[f], c.poses[f - 1]);
+        let turn = Quat::from_rotation_y(yaw - crate::state::heading(pose.rotations[0]));
+        let at = |p: PhysPose| {
+            let mut q = p;
+            let d = pose.root_translation;
+            let rel = p.root_translation - Vec3::new(d.x, 0.0, d.z);
+            q.root_translation = Vec3::new(origin.x, 0.0, origin.z) + turn * rel;
+            q.rotations[0] = (turn * p.rotations[0]).normalize();
+            q
+        };
+        Some(ReferenceState {
+            pose: at(pose),
+            prev: at(prev),
+            fps: c.fps,
+        })
+    }
+}
+
+/// `assets/motions/samp_source.json`.
+const SHIPPED_PACK: &str = include_str!("../../../assets/motions/samp_source.json");
+
+/// Clips a character may start from (standing ones).
+/// (The shipped jog is an in-place cycle whose root travel is not recovered.)
+pub const START_CLIPS: [&str; 2] = ["idle", "walk"];
+
+/// Clips whose transitions the discriminator sees as real for `task`.
+pub fn demo_clips(task: crate::task::TaskKind) -> &'static [&'static str] {
+    use crate::task::TaskKind::*;
+    match task {
+        Sit => &["idle", "walk", "sit"],
+        Lie => &["idle", "walk", "sit", "lie"],
+        Carry | CarryWeights => &["idle", "walk"],
+    }
+}
+
+/// Body states of a kinematic frame: positions by forward kinematics, velocities by finite
+/// differences against `prev` (1/fps earlier), centres of mass from the spec.
+pub fn kinematic_states(
+    spec: &crate::humanoid::HumanoidSpec,
+    pose: &PhysPose,
+    prev: &PhysPose,
+    fps: f32,
+) -> crate::sim::BodyStates {
+    let sk = PhysSkeleton::amp();
+    let (p1, p0) = (sk.positions(pose), sk.positions(prev));
+    let (r1, r0) = (pose.world_rotations(), prev.world_rotations());
+    let mut s = crate::sim::BodyStates::default();
+    for b in 0..crate::humanoid::BODY_COUNT {
+        let lc = spec.bodies[b].local_com();
+        s.position[b] = p1[b];
+        s.rotation[b] = r1[b];
+        s.com[b] = p1[b] + r1[b] * lc;
+        s.linvel[b] = (s.com[b] - (p0[b] + r0[b] * lc)) * fps;
+        let mut d = r1[b] * r0[b].inverse();
+        if d.w < 0.0 {
+            d = -d;
+        }
+        s.angvel[b] = d.to_scaled_axis() * fps;
+    }
+    s
+}
+
+/// Where the object of a demonstration frame is: seats under a seated pelvis, beds under a
+/// lying body, else somewhere 1-10 m away (returns centre and rotation).
+fn demo_object(clip: &ReferenceClip, frame: usize, rng: &mut impl Rng) -> (Vec3, Quat) {
+    let sk = PhysSkeleton::amp();
+    let seated = |p: &PhysPose| p.root_translation.y < 0.65;
+    let key = if clip.name.starts_with("sit") || clip.name.starts_with("lie") {
+        // The frame of the clip that is seated or lying (the last one for an entry).
+        clip.poses
+            .iter()
+            .rev()
+            .find(|p| seated(p))
+            .or(clip.poses.get(frame))
+    } else {
+        None
+    };
+    match key {
+        Some(p) if clip.name.starts_with("lie") => {
+            let pos = sk.positions(p);
+            let mid = (pos[0] + pos[crate::humanoid::HEAD]) * 0.5;
+            let along = pos[crate::humanoid::HEAD] - pos[0];
+            let yaw = (-along.x).atan2(-along.z);
+            (Vec3::new(mid.x, 0.3, mid.z), Quat::from_rotation_y(yaw))
+        }
+        Some(p) => {
+            let yaw = crate::state::heading(p.rotations[0]);
+            let back = Quat::from_rotation_y(yaw) * Vec3::new(0.0, 0.0, -0.1);
+            let c = p.root_translation + back;
+            (Vec3::new(c.x, 0.45, c.z), Quat::from_rotation_y(yaw))
+        }
+        None => {
+            let root = clip.poses[frame].root_translation;
+            let d = rng.random_range(1.0..10.0f32);
+            let a = rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
+            let yaw = rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
+            (
+                Vec3::new(root.x + d * a.sin(), 0.45, root.z + d * a.cos()),
+                Quat::from_rotation_y(yaw),
+            )
+        }
+    }
+}
+
+/// `count` discriminator transitions from the reference clips of `task`, flattened
+/// `count x 2 x 114`: features of frame f-1 then frame f (f >= 2), the object as
+/// [`demo_object`] places it. Deterministic in `seed`.
+pub fn demo_transitions(
+    reference: &ReferenceMotion,
+    task: crate::task::TaskKind,
+    count: usize,
+    seed: u64,
+) -> Vec<f32> {
+    use crate::state::{CHAR_OBJ_OBS, CHAR_OBS, character_features, object_features};
+    use rand::SeedableRng;
+    let spec = crate::humanoid::HumanoidSpec::amp();
+    let clips = reference.only(demo_clips(task));
+    let clips: Vec<&ReferenceClip> = clips.clips.iter().filter(|c| c.poses.len() >= 3).collect();
+    let mut out = vec![0.0; count * 2 * CHAR_OBJ_OBS];
+    if clips.is_empty() {
+        return out;
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    for row in out.chunks_mut(2 * CHAR_OBJ_OBS) {
+        let c = clips[rng.random_range(0..clips.len())];
+        let f = rng.random_range(2..c.poses.len());
+        let object = demo_object(c, f, &mut rng);
+        for (k, fr) in [f - 1, f].into_iter().enumerate() {
+            let s = kinematic_states(&spec, &c.poses[fr], &c.poses[fr - 1], c.fps);
+            let o = &mut row[k * CHAR_OBJ_OBS..(k + 1) * CHAR_OBJ_OBS];
+            character_features(&spec, &s, &mut o[..CHAR_OBS]);
+            object_features(&s, object.0, object.1, &mut o[CHAR_OBS..]);
+        }
+    }
+    out
+}

@@ -1,0 +1,180 @@
+//! Environments: determinism, robustness under random actions, features that agree between the
+//! simulated and the kinematic (reference) path, and clear errors.
+#![allow(clippy::unwrap_used)]
+
+use glam::Vec3;
+use hsi_physics_policy::humanoid::{DOF_COUNT, HumanoidSpec};
+use hsi_physics_policy::reference::{ReferenceMotion, kinematic_states};
+use hsi_physics_policy::sim::{BodyStates, HumanoidSim, SimConfig};
+use hsi_physics_policy::state::{CHAR_OBS, character_features};
+use hsi_physics_policy::{Env, EnvConfig, TaskKind, VecEnv};
+use rand::{Rng, SeedableRng};
+use std::sync::Arc;
+
+fn shipped() -> Arc<ReferenceMotion> {
+    Arc::new(ReferenceMotion::shipped().expect("the shipped clips load"))
+}
+
+fn random_actions(rng: &mut impl Rng, n: usize) -> Vec<f32> {
+    (0..n * DOF_COUNT)
+        .map(|_| rng.random_range(-1.0..1.0f32))
+        .collect()
+}
+
+#[test]
+fn same_seed_same_episode() {
+    let r = shipped();
+    for task in [TaskKind::Sit, TaskKind::Carry] {
+        let mut c = EnvConfig::new(task, 7);
+        c.perturb = true;
+        let mut a = VecEnv::new(&c, 4, 2, r.clone()).unwrap();
+        let mut b = VecEnv::new(&c, 4, 1, r.clone()).unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        for _ in 0..120 {
+            let act = random_actions(&mut rng, 4);
+            a.step(&act).unwrap();
+            b.step(&act).unwrap();
+            assert_eq!(a.obs, b.obs);
+            assert_eq!(a.reward, b.reward);
+        }
+    }
+}
+
+#[test]
+fn a_million_physics_steps_of_random_actions_stay_finite() {
+    // 250,000 control steps x 4 substeps, all tasks, with perturbations.
+    let r = shipped();
+    let mut total = 0usize;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    for (k, task) in TaskKind::ALL.into_iter().enumerate() {
+        let mut c = EnvConfig::new(task, k as u64);
+        c.perturb = true;
+        let n = 16;
+        let mut v = VecEnv::new(&c, n, 2, r.clone()).unwrap();
+        for _ in 0..3907 {
+            v.step(&random_actions(&mut rng, n)).unwrap();
+            total += n * 4;
+            assert!(
+                v.obs.iter().all(|x| x.is_finite()),
+                "{task:?}: non-finite observation"
+            );
+            for (i, info) in v.info.iter().enumerate() {
+                assert!(!info.exploded, "{task:?}: env {i} exploded");
+            }
+            for e in v.envs() {
+                let s = e.states();
+                for b in 0..15 {
+                    assert!(
+                        s.linvel[b].length() < 100.0,
+                        "{task:?}: body {b} at {} m/s",
+                        s.linvel[b].length()
+                    );
+                    assert!(s.position[b].length() < 1000.0);
+                }
+            }
+        }
+    }
+    assert!(total >= 1_000_000, "{total}");
+}
+
+#[test]
+fn kinematic_and_simulated_features_agree() {
+    // A reference frame put into the simulator and read back gives the features the
+    // discriminator's demonstrations are computed with.
+    let r = shipped();
+    let spec = HumanoidSpec::amp();
+    let clip = r
+        .clips
+        .iter()
+        .find(|c| c.name == "walk")
+        .expect("walk clip");
+    let (pose, prev) = (clip.poses[10], clip.poses[9]);
+    let mut sim = HumanoidSim::new(spec.clone(), SimConfig::default());
+    sim.set_pose(&pose, Some((&prev, clip.fps)));
+    let mut s = BodyStates::default();
+    sim.read(&mut s);
+    let k = kinematic_states(&spec, &pose, &prev, clip.fps);
+    let (mut fa, mut fb) = ([0.0f32; CHAR_OBS], [0.0f32; CHAR_OBS]);
+    character_features(&spec, &s, &mut fa);
+    character_features(&spec, &k, &mut fb);
+    for i in 0..CHAR_OBS {
+        assert!(
+            (fa[i] - fb[i]).abs() < 2e-3,
+            "feature {i}: simulated {} kinematic {}",
+            fa[i],
+            fb[i]
+        );
+    }
+}
+
+#[test]
+fn observations_have_the_task_layout() {
+    let r = shipped();
+    for task in TaskKind::ALL {
+        let v = VecEnv::new(&EnvConfig::new(task, 0), 2, 1, r.clone()).unwrap();
+        assert_eq!(v.obs_dim(), 114 + task.goal_dim());
+        assert_eq!(v.obs.len(), 2 * v.obs_dim());
+        // Pelvis height first: standing, about 0.85 m.
+        assert!((v.obs[0] - 0.85).abs() < 0.1, "{task:?}: {}", v.obs[0]);
+    }
+}
+
+#[test]
+fn bad_configs_and_buffers_are_errors() {
+    let r = shipped();
+    let mut c = EnvConfig::new(TaskKind::Sit, 0);
+    c.distance_m = (5.0, 1.0);
+    assert!(
+        Env::new(c, r.clone())
+            .err()
+            .unwrap()
+            .to_string()
+            .contains("distance_m")
+    );
+    let mut c = EnvConfig::new(TaskKind::Sit, 0);
+    c.episode_s = f32::NAN;
+    assert!(Env::new(c, r.clone()).is_err());
+    let mut v = VecEnv::new(&EnvConfig::new(TaskKind::Lie, 0), 3, 1, r.clone()).unwrap();
+    let e = v.step(&[0.0; 10]).unwrap_err().to_string();
+    assert!(e.contains("actions") && e.contains("84"), "{e}");
+    assert!(VecEnv::new(&EnvConfig::new(TaskKind::Lie, 0), 0, 1, r).is_err());
+}
+
+#[test]
+fn nan_actions_do_not_poison_the_simulation() {
+    let r = shipped();
+    let mut v = VecEnv::new(&EnvConfig::new(TaskKind::Sit, 0), 2, 1, r).unwrap();
+    for _ in 0..30 {
+        v.step(&vec![f32::NAN; 2 * DOF_COUNT]).unwrap();
+        assert!(v.obs.iter().all(|x| x.is_finite()));
+    }
+}
+
+#[test]
+fn furniture_goals_sit_on_the_object() {
+    let r = shipped();
+    for task in [TaskKind::Sit, TaskKind::Lie] {
+        for seed in 0..5 {
+            let e = Env::new(EnvConfig::new(task, seed), r.clone()).unwrap();
+            let (asset, placement) = e.furniture().expect("furniture placed");
+            let hsi_physics_policy::task::Goal::Furniture { pelvis, head, .. } = *e.goal() else {
+                panic!("furniture goal")
+            };
+            // The target pelvis is above the (placed) mesh's footprint and below its top.
+            let (c, size) = asset.bounds();
+            let local =
+                placement.rotation.inverse() * (pelvis - placement.translation) / placement.scale;
+            assert!(
+                (local - c)
+                    .abs()
+                    .cmple(size * 0.5 + Vec3::splat(0.15))
+                    .all(),
+                "{task:?} {seed}: {local} vs {c} {size}"
+            );
+            assert_eq!(head.is_some(), task == TaskKind::Lie);
+            // Between 1 and 10 m (plus the object's extent) from the start.
+            let d = Vec3::new(placement.translation.x, 0.0, placement.translation.z).length();
+            assert!(d > 0.9 && d < 13.0, "{d}");
+        }
+    }
+}

@@ -1,0 +1,72 @@
+//! Policy loading errors name the file and the problem; evaluation reports are consistent.
+#![allow(clippy::unwrap_used)]
+
+use hsi_physics_policy::eval::evaluate;
+use hsi_physics_policy::objects::ObjectSource;
+use hsi_physics_policy::policy::{OnnxPolicy, ZeroPolicy};
+use hsi_physics_policy::reference::ReferenceMotion;
+use hsi_physics_policy::{EnvConfig, TaskKind};
+use std::sync::Arc;
+
+fn dir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("hsi_policy_test_{name}_{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn missing_or_wrong_cards_are_named() {
+    let d = dir("missing");
+    let e = OnnxPolicy::load(&d, 1).err().unwrap().to_string();
+    assert!(e.contains("model_card.json"), "{e}");
+    std::fs::write(
+        d.join("model_card.json"),
+        r#"{"task": "sit", "obs_dim": 99}"#,
+    )
+    .unwrap();
+    let e = OnnxPolicy::load(&d, 1).err().unwrap().to_string();
+    assert!(e.contains("obs_dim 99") && e.contains("141"), "{e}");
+    std::fs::write(
+        d.join("model_card.json"),
+        r#"{"task": "dance", "obs_dim": 141}"#,
+    )
+    .unwrap();
+    assert!(
+        OnnxPolicy::load(&d, 1)
+            .err()
+            .unwrap()
+            .to_string()
+            .contains("dance")
+    );
+    std::fs::write(
+        d.join("model_card.json"),
+        r#"{"task": "sit", "obs_dim": 141}"#,
+    )
+    .unwrap();
+    let e = OnnxPolicy::load(&d, 1).err().unwrap().to_string();
+    assert!(e.contains("policy.onnx"), "{e}");
+    std::fs::write(d.join("model_card.json"), "not json").unwrap();
+    assert!(OnnxPolicy::load(&d, 1).is_err());
+}
+
+#[test]
+fn evaluation_counts_every_trial_once() {
+    let r = Arc::new(ReferenceMotion::shipped().unwrap());
+    let mut c = EnvConfig::new(TaskKind::Sit, 5);
+    c.objects = ObjectSource::Procedural { held_out: true };
+    let mut p = ZeroPolicy(TaskKind::Sit.obs_dim());
+    let mut calls = 0;
+    let (report, trials) = evaluate(&c, &mut p, 6, 1, r.clone(), &mut |_, _| calls += 1).unwrap();
+    assert_eq!(report.trials, 6);
+    assert_eq!(trials.len(), 6);
+    assert!(calls >= 1);
+    // The zero action kneels and falls: no success, every trial ends by falling.
+    assert_eq!(report.success_rate, 0.0);
+    assert_eq!(report.precision_cm, None);
+    assert!(report.fall_rate > 0.99);
+    let (again, _) = evaluate(&c, &mut p, 6, 2, r, &mut |_, _| {}).unwrap();
+    assert_eq!(
+        report.final_distance_cm, again.final_distance_cm,
+        "deterministic across thread counts"
+    );
+}

@@ -1,0 +1,239 @@
+"""PPO with an adversarial motion prior (AMP) on hsi's rapier environments.
+
+    python -m python.train.interphys.train --task sit --out /tmp/interphys_sit --minutes 30
+
+The reward is `w_G r_G + w_S r_S` (task reward from Rust, `crates/physics-policy/src/task.rs`;
+style reward `r_S = -log(max(1 - sigmoid(D), 1e-4))`, IsaacGymEnvs' form). The discriminator
+sees transitions of the 114-D character + object features; its real samples come from the
+reference clips (`demo_transitions`), with a gradient penalty on them. Checkpoints hold the
+networks, optimisers, normalisers and counters: `--resume` continues exactly, with the
+learning rates as configured (not as saved). `log.csv` is the learning curve.
+"""
+
+import argparse
+import csv
+import json
+import os
+import time
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+import hsi_interphys
+
+from .networks import Actor, Critic, Discriminator
+
+
+def parse():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--task", default="sit", choices=["sit", "lie", "carry", "carry-weights"])
+    p.add_argument("--out", required=True)
+    p.add_argument("--envs", type=int, default=128)
+    p.add_argument("--horizon", type=int, default=32)
+    p.add_argument("--epochs", type=int, default=4)
+    p.add_argument("--minibatch", type=int, default=512)
+    p.add_argument("--lr", type=float, default=1e-4)
+    p.add_argument("--disc-lr", type=float, default=1e-4)
+    p.add_argument("--gamma", type=float, default=0.99)
+    p.add_argument("--lam", type=float, default=0.95)
+    p.add_argument("--clip", type=float, default=0.2)
+    p.add_argument("--w-task", type=float, default=0.5)
+    p.add_argument("--w-style", type=float, default=0.5)
+    p.add_argument("--grad-penalty", type=float, default=5.0)
+    p.add_argument("--bounds-loss", type=float, default=10.0)
+    p.add_argument("--log-std", type=float, default=-1.6)
+    p.add_argument("--hidden", default="512,256")
+    p.add_argument("--disc-hidden", default="256,256")
+    p.add_argument("--threads", type=int, default=2, help="Rust stepping threads")
+    p.add_argument("--torch-threads", type=int, default=2)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--minutes", type=float, default=30.0, help="wall-clock budget of this sitting")
+    p.add_argument("--max-samples", type=float, default=1e12)
+    p.add_argument("--assist", type=float, default=1.0, help="initial helper strength (0: none)")
+    p.add_argument("--assist-fade", default="2e6,1e7",
+                   help="samples where the helper starts fading and where it reaches zero")
+    p.add_argument("--resume", action="store_true")
+    p.add_argument("--checkpoint-every", type=int, default=20)
+    return p.parse_args()
+
+
+def gae(rew, val, next_val, done, trunc, gamma, lam):
+    """Advantages over a [T, N] rollout. A time-out bootstraps from the value of the state it
+    ended in (approximated by the last observed state's value), a fall does not."""
+    T = rew.shape[0]
+    adv = torch.zeros_like(rew)
+    last = torch.zeros_like(rew[0])
+    for t in reversed(range(T)):
+        nv = next_val if t == T - 1 else val[t + 1]
+        nv = torch.where(trunc[t], val[t], nv)
+        nonterminal = 1.0 - done[t].float()
+        nonterminal = torch.where(trunc[t], torch.ones_like(nonterminal), nonterminal)
+        delta = rew[t] + gamma * nv * nonterminal - val[t]
+        # A reset cuts the trace either way.
+        last = delta + gamma * lam * (1.0 - done[t].float()) * last
+        adv[t] = last
+    return adv
+
+
+def main():
+    a = parse()
+    torch.set_num_threads(a.torch_threads)
+    torch.manual_seed(a.seed)
+    os.makedirs(a.out, exist_ok=True)
+    env = hsi_interphys.VecEnv(a.task, a.envs, seed=a.seed, threads=a.threads)
+    hidden = tuple(int(x) for x in a.hidden.split(","))
+    actor = Actor(env.obs_dim, env.action_dim, hidden, a.log_std)
+    critic = Critic(env.obs_dim, hidden)
+    disc = Discriminator(env.amp_dim, tuple(int(x) for x in a.disc_hidden.split(",")))
+    opt = torch.optim.Adam(list(actor.parameters()) + list(critic.parameters()), lr=a.lr)
+    dopt = torch.optim.Adam(disc.parameters(), lr=a.disc_lr, weight_decay=1e-4)
+    ckpt_path = os.path.join(a.out, "checkpoint.pt")
+    state = {"iteration": 0, "samples": 0, "seconds": 0.0}
+    if a.resume and os.path.exists(ckpt_path):
+        ck = torch.load(ckpt_path, weights_only=False)
+        actor.load_state_dict(ck["actor"])
+        critic.load_state_dict(ck["critic"])
+        disc.load_state_dict(ck["disc"])
+        opt.load_state_dict(ck["opt"])
+        dopt.load_state_dict(ck["dopt"])
+        state = ck["state"]
+        # The configured learning rates win over the saved ones.
+        for g in opt.param_groups:
+            g["lr"] = a.lr
+        for g in dopt.param_groups:
+            g["lr"] = a.disc_lr
+        print(f"resumed at iteration {state['iteration']}, {state['samples']:.0f} samples")
+    with open(os.path.join(a.out, "config.json"), "w") as f:
+        json.dump(vars(a), f, indent=1)
+    log_path = os.path.join(a.out, "log.csv")
+    new_log = not (a.resume and os.path.exists(log_path))
+    log = open(log_path, "w" if new_log else "a", newline="")
+    w = csv.writer(log)
+    if new_log:
+        w.writerow(["iteration", "samples", "seconds", "env_steps_per_s", "learner_samples_per_s",
+                    "task_reward", "style_reward", "episodes", "success_rate", "mean_episode_s",
+                    "disc_real", "disc_fake", "assist"])
+    std = torch.exp(actor.log_std)
+    obs = torch.from_numpy(env.reset())
+    ep_len = np.zeros(a.envs)
+    start = time.time()
+    T, N = a.horizon, a.envs
+    fade0, fade1 = (float(x) for x in a.assist_fade.split(","))
+    while time.time() - start < a.minutes * 60 and state["samples"] < a.max_samples:
+        t0 = time.time()
+        s = state["samples"]
+        assist = a.assist * min(1.0, max(0.0, (fade1 - s) / max(fade1 - fade0, 1.0)))
+        env.set_assist(float(assist))
+        b_obs = torch.zeros(T, N, env.obs_dim)
+        b_act = torch.zeros(T, N, env.action_dim)
+        b_logp = torch.zeros(T, N)
+        b_rew = torch.zeros(T, N)
+        b_done = torch.zeros(T, N, dtype=torch.bool)
+        b_trunc = torch.zeros(T, N, dtype=torch.bool)
+        b_amp = torch.zeros(T, N, 2 * env.amp_dim)
+        episodes, successes, ep_seconds = 0, 0, []
+        env_time = 0.0
+        with torch.no_grad():
+            for t in range(T):
+                mu = actor(obs)
+                act = mu + std * torch.randn_like(mu)
+                logp = (-((act - mu) ** 2) / (2 * std**2)).sum(-1)
+                te = time.time()
+                o2, r, d, tr, amp = env.step(act.numpy().astype(np.float32))
+                info = env.info() if d.any() else None
+                env_time += time.time() - te
+                b_obs[t], b_act[t], b_logp[t] = obs, act, logp
+                b_rew[t] = torch.from_numpy(r)
+                b_done[t] = torch.from_numpy(d)
+                b_trunc[t] = torch.from_numpy(tr)
+                b_amp[t] = torch.cat([obs[:, : env.amp_dim], torch.from_numpy(amp)], -1)
+                ep_len += 1
+                for i in np.nonzero(d)[0]:
+                    episodes += 1
+                    successes += int(not np.isnan(info["first_success_s"][i]))
+                    ep_seconds.append(ep_len[i] / 30.0)
+                    ep_len[i] = 0
+                obs = torch.from_numpy(o2)
+            actor.norm.update(b_obs.reshape(-1, env.obs_dim))
+            flat_amp = b_amp.reshape(-1, 2 * env.amp_dim)
+            demo = torch.from_numpy(env.demo_transitions(T * N))
+            disc.norm.update(torch.cat([flat_amp, demo]))
+            logits = disc(flat_amp)
+            style = -torch.log(torch.clamp(1 - torch.sigmoid(logits), min=1e-4)).reshape(T, N)
+            reward = a.w_task * b_rew + a.w_style * style
+            normed = actor.norm(b_obs.reshape(-1, env.obs_dim))
+            val = critic(normed).reshape(T, N)
+            next_val = critic(actor.norm(obs))
+            adv = gae(reward, val, next_val, b_done, b_trunc, a.gamma, a.lam)
+            ret = (adv + val).reshape(-1)
+        # Learner.
+        tl = time.time()
+        flat_obs = b_obs.reshape(-1, env.obs_dim)
+        flat_act = b_act.reshape(-1, env.action_dim)
+        flat_logp = b_logp.reshape(-1)
+        flat_adv = adv.reshape(-1)
+        flat_adv = (flat_adv - flat_adv.mean()) / (flat_adv.std() + 1e-8)
+        n = flat_obs.shape[0]
+        d_real_acc, d_fake_acc = [], []
+        for _ in range(a.epochs):
+            perm = torch.randperm(n)
+            for k in range(0, n, a.minibatch):
+                idx = perm[k : k + a.minibatch]
+                mu = actor(flat_obs[idx])
+                logp = (-((flat_act[idx] - mu) ** 2) / (2 * std**2)).sum(-1)
+                ratio = torch.exp(logp - flat_logp[idx])
+                s1 = ratio * flat_adv[idx]
+                s2 = torch.clamp(ratio, 1 - a.clip, 1 + a.clip) * flat_adv[idx]
+                pol_loss = -torch.min(s1, s2).mean()
+                v = critic(actor.norm(flat_obs[idx]))
+                v_loss = F.mse_loss(v, ret[idx])
+                bounds = (F.relu(mu - 1.0) ** 2 + F.relu(-1.0 - mu) ** 2).sum(-1).mean()
+                loss = pol_loss + 0.5 * v_loss + a.bounds_loss * bounds
+                opt.zero_grad()
+                loss.backward()
+                torch.nn.utils.clip_grad_norm_(list(actor.parameters()) + list(critic.parameters()), 1.0)
+                opt.step()
+                # Discriminator: demos real, policy fake; gradient penalty on demos.
+                real = demo[idx].clone().requires_grad_(True)
+                fake = flat_amp[idx]
+                lr_ = disc(real)
+                lf_ = disc(fake)
+                d_loss = 0.5 * (F.binary_cross_entropy_with_logits(lr_, torch.ones_like(lr_))
+                                + F.binary_cross_entropy_with_logits(lf_, torch.zeros_like(lf_)))
+                g = torch.autograd.grad(lr_.sum(), real, create_graph=True)[0]
+                d_loss = d_loss + a.grad_penalty * (g**2).sum(-1).mean() + 0.05 * (disc.d[-1].weight ** 2).sum()
+                dopt.zero_grad()
+                d_loss.backward()
+                dopt.step()
+                d_real_acc.append(torch.sigmoid(lr_).mean().item())
+                d_fake_acc.append(torch.sigmoid(lf_).mean().item())
+        learn_time = time.time() - tl
+        it_time = time.time() - t0
+        state["iteration"] += 1
+        state["samples"] += T * N
+        state["seconds"] += it_time
+        row = [state["iteration"], state["samples"], round(state["seconds"], 1),
+               round(T * N / max(env_time, 1e-9), 1), round(T * N * a.epochs / max(learn_time, 1e-9), 1),
+               round(b_rew.mean().item(), 4), round(style.mean().item(), 4), episodes,
+               round(successes / episodes, 4) if episodes else "", round(float(np.mean(ep_seconds)), 2) if ep_seconds else "",
+               round(float(np.mean(d_real_acc)), 3), round(float(np.mean(d_fake_acc)), 3), round(assist, 3)]
+        w.writerow(row)
+        log.flush()
+        if state["iteration"] % 5 == 0:
+            print(" ".join(str(x) for x in row), flush=True)
+        if state["iteration"] % a.checkpoint_every == 0:
+            save(ckpt_path, actor, critic, disc, opt, dopt, state)
+    save(ckpt_path, actor, critic, disc, opt, dopt, state)
+    print(f"stopped at iteration {state['iteration']}, {state['samples']} samples, {state['seconds']:.0f} s")
+
+
+def save(path, actor, critic, disc, opt, dopt, state):
+    tmp = path + ".tmp"
+    torch.save({"actor": actor.state_dict(), "critic": critic.state_dict(), "disc": disc.state_dict(),
+                "opt": opt.state_dict(), "dopt": dopt.state_dict(), "state": state}, tmp)
+    os.replace(tmp, path)
+
+
+if __name__ == "__main__":
+    main()
