@@ -58,7 +58,8 @@ struct Args {
     #[arg(long)]
     sit: bool,
     /// Character controller: `samp` (MotionNet + GoalNet, the default; falls back to clips
-    /// when the models or ONNX Runtime are missing) or `clips` (clip playback).
+    /// when the models or ONNX Runtime are missing), `clips` (clip playback) or `interphys`
+    /// (the rapier humanoid driven by the shipped InterPhys sit policy).
     #[arg(long, default_value = "samp")]
     controller: String,
     /// Windowed: save a screenshot of the whole window after `--frames` frames, then quit.
@@ -70,7 +71,8 @@ fn controller_kind(s: &str) -> Result<ControllerKind> {
     match s {
         "samp" => Ok(ControllerKind::Samp),
         "clips" => Ok(ControllerKind::Clips),
-        other => bail!("--controller `{other}`: expected samp or clips"),
+        "interphys" => Ok(ControllerKind::Interphys),
+        other => bail!("--controller `{other}`: expected samp, clips or interphys"),
     }
 }
 

@@ -58,6 +58,8 @@ pub enum ControllerKind {
     Samp,
     /// The clip player (no models needed).
     Clips,
+    /// The InterPhys physics humanoid with the shipped sit policy (rapier + ONNX Runtime).
+    Interphys,
 }
 
 /// Skin tones the characters cycle through.
@@ -233,9 +235,34 @@ impl World {
                     None
                 }
             },
-            ControllerKind::Clips => None,
+            ControllerKind::Clips | ControllerKind::Interphys => None,
         };
         for (k, (p, heading)) in spots.into_iter().enumerate() {
+            if self.controller_kind == ControllerKind::Interphys {
+                match crate::interphys::InterphysCharacter::new(
+                    &self.scene,
+                    self.shape.rest_joints,
+                    self.shape.ground_y(),
+                    p,
+                    heading,
+                ) {
+                    Ok(c) => {
+                        self.characters.push(Character {
+                            controller: Box::new(c),
+                            color: TONES[k % TONES.len()],
+                            body: BodyOutput::default(),
+                        });
+                        continue;
+                    }
+                    Err(e) => {
+                        let note =
+                            format!("InterPhys character unavailable ({e}); using clip playback");
+                        eprintln!("hsi-viewer: {note}");
+                        self.controller_note = Some(note);
+                        self.controller_kind = ControllerKind::Clips;
+                    }
+                }
+            }
             if let Some(shared) = &shared {
                 let c = SampCharacter::new(
                     shared.clone(),

@@ -1,0 +1,55 @@
+"""Draws a training run's learning curve (`log.csv`) to a PNG.
+
+    python -m python.train.interphys.plot_curve --log assets/models/interphys/sit/training_log.csv \
+        --out docs/img/interphys_sit_learning_curve.png
+"""
+
+import argparse
+import csv
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def col(rows, k):
+    out = []
+    for r in rows:
+        try:
+            out.append(float(r[k]))
+        except (KeyError, ValueError):
+            out.append(float("nan"))
+    return out
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--log", required=True, nargs="+", help="one or more log.csv files (labels: --label)")
+    p.add_argument("--label", nargs="*", default=None)
+    p.add_argument("--out", required=True)
+    a = p.parse_args()
+    fig, ax = plt.subplots(1, 4, figsize=(16, 3.6))
+    for i, path in enumerate(a.log):
+        rows = list(csv.DictReader(open(path)))
+        x = [v / 1e6 for v in col(rows, "samples")]
+        label = a.label[i] if a.label and i < len(a.label) else path
+        ax[0].plot(x, col(rows, "task_reward"), label=label, lw=0.8)
+        ax[1].plot(x, col(rows, "style_reward"), lw=0.8)
+        ax[2].plot(x, col(rows, "mean_episode_s"), lw=0.8)
+        ax[3].plot(x, [100 * v for v in col(rows, "success_rate")], lw=0.8)
+        if "assist" in rows[0]:
+            ax[2].plot(x, [10 * v for v in col(rows, "assist")], "k--", lw=0.6, label="assist x 10")
+    for a_, t in zip(ax, ["task reward per step", "style reward per step", "episode length (s)", "success (% of episodes)"]):
+        a_.set_title(t)
+        a_.set_xlabel("samples (millions)")
+        a_.grid(alpha=0.3)
+    ax[0].legend(fontsize=7)
+    ax[2].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(a.out, dpi=110)
+    print("wrote", a.out)
+
+
+if __name__ == "__main__":
+    main()
