@@ -167,3 +167,32 @@ fn overlays_draw_over_the_scene() {
         "the slice changed {covered} pixels"
     );
 }
+
+#[test]
+fn the_interphys_controller_steps_the_physics_humanoid_on_the_floor() {
+    let scene = load_scene(None).unwrap();
+    let mut world = World::with_controller(scene, 1, 0, ControllerKind::Interphys).unwrap();
+    assert_eq!(world.controller_note, None, "the shipped sit policy loads");
+    assert!(
+        world.characters[0]
+            .controller
+            .name()
+            .starts_with("InterPhys")
+    );
+    world.characters[0]
+        .controller
+        .command(hsi_viewer::controller::Command::Sit {
+            seat: hsi_core::glam::Vec3::ZERO,
+            facing: hsi_core::glam::Vec3::Z,
+            object: None,
+        });
+    for _ in 0..30 {
+        world.step(&ControlInput::default(), 1.0 / 30.0);
+    }
+    // The skinned pose stands on (or lies on) the world's floor, never below it.
+    let pose = world.characters[0].controller.pose();
+    let rest = world.shape.rest_joints;
+    let joints = hsi_core::motion::joint_positions(&rest, &pose);
+    let lowest = joints.iter().map(|p| p.y).fold(f32::INFINITY, f32::min);
+    assert!(lowest > -0.05 && lowest < 0.5, "lowest joint at {lowest}");
+}
