@@ -5,7 +5,7 @@
 
 use crate::env::{SUBSTEPS, write_observation};
 use crate::error::{PolicyError, Result};
-use crate::humanoid::{BODY_COUNT, DOF_COUNT, HumanoidSpec};
+use crate::humanoid::{BODY_COUNT, DOF_COUNT, HumanoidSpec, pd_targets};
 use crate::policy::Policy;
 use crate::sim::{BodyStates, HumanoidSim, SimConfig};
 use crate::task::{self, Goal, TaskKind};
@@ -47,12 +47,7 @@ impl PhysicsCharacter {
         let spec = HumanoidSpec::amp();
         let (offset, scale) = spec.action_offset_scale();
         let mut sim = HumanoidSim::new(spec, SimConfig::default());
-        let mut rest = PhysPose {
-            root_translation: Vec3::new(position.x, sim.spec.stand_height_m, position.z),
-            rotations: [Quat::IDENTITY; BODY_COUNT],
-        };
-        rest.rotations[0] = Quat::from_rotation_y(yaw);
-        sim.set_pose(&rest, None);
+        sim.stand_at(position, yaw);
         let mut states = BodyStates::default();
         sim.read(&mut states);
         let here = Vec3::new(position.x, 0.9, position.z);
@@ -75,6 +70,13 @@ impl PhysicsCharacter {
             offset,
             scale,
         })
+    }
+
+    /// Stands the character up again at `position` facing `yaw` (furniture, goal and policy
+    /// stay).
+    pub fn respawn(&mut self, position: Vec3, yaw: f32) {
+        self.sim.stand_at(position, yaw);
+        self.sim.read(&mut self.states);
     }
 
     /// Adds static world-space geometry (furniture, walls) the body collides with.
@@ -118,14 +120,7 @@ impl PhysicsCharacter {
             &mut self.obs,
         );
         self.policy.act(&self.obs, 1, &mut self.action)?;
-        for ((t, &a), (o, s)) in self
-            .targets
-            .iter_mut()
-            .zip(&self.action)
-            .zip(self.offset.iter().zip(&self.scale))
-        {
-            *t = o + s * if a.is_finite() { a } else { 0.0 };
-        }
+        pd_targets(&self.offset, &self.scale, &self.action, &mut self.targets);
         self.sim.set_pd_targets(&self.targets);
         for _ in 0..SUBSTEPS {
             self.sim.step();

@@ -4,7 +4,7 @@
 //! stream, so a run with the same seed replays exactly.
 
 use crate::error::{PolicyError, Result};
-use crate::humanoid::{DOF_COUNT, HumanoidSpec};
+use crate::humanoid::{DOF_COUNT, HumanoidSpec, pd_targets};
 use crate::objects::{ObjectAsset, ObjectSource, Placement, procedural};
 use crate::reference::ReferenceMotion;
 use crate::sim::{BodyStates, HumanoidSim, SimConfig};
@@ -12,7 +12,6 @@ use crate::state::{CHAR_OBJ_OBS, CHAR_OBS, character_features, object_features};
 use crate::task::{self, Goal, TaskKind};
 use glam::{Quat, Vec3};
 use hsi_core::anchor::{Anchor, AnchorKind};
-use hsi_core::motion::PhysPose;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::sync::Arc;
@@ -251,14 +250,7 @@ impl Env {
         };
         match start {
             Some(r) => self.sim.set_pose(&r.pose, Some((&r.prev, r.fps))),
-            None => {
-                let mut p = PhysPose {
-                    root_translation: Vec3::Y * self.sim.spec.stand_height_m,
-                    rotations: [Quat::IDENTITY; 15],
-                };
-                p.rotations[0] = Quat::from_rotation_y(yaw);
-                self.sim.set_pose(&p, None);
-            }
+            None => self.sim.stand_at(Vec3::ZERO, yaw),
         }
         self.targets = [0.0; DOF_COUNT];
         self.sim.set_pd_targets(&self.targets);
@@ -414,14 +406,7 @@ impl Env {
                 want: CHAR_OBJ_OBS,
             });
         }
-        for ((t, &a), (o, sc)) in self
-            .targets
-            .iter_mut()
-            .zip(action)
-            .zip(self.offset.iter().zip(&self.scale))
-        {
-            *t = o + sc * if a.is_finite() { a } else { 0.0 };
-        }
+        pd_targets(&self.offset, &self.scale, action, &mut self.targets);
         self.sim.set_pd_targets(&self.targets);
         self.perturb();
         for _ in 0..SUBSTEPS {

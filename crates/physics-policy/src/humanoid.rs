@@ -340,6 +340,18 @@ impl HumanoidSpec {
     }
 }
 
+/// PD targets `offset + scale * a` of an action (non-finite entries count as 0).
+pub fn pd_targets(
+    offset: &[f32; DOF_COUNT],
+    scale: &[f32; DOF_COUNT],
+    action: &[f32],
+    out: &mut [f32; DOF_COUNT],
+) {
+    for ((t, &a), (o, s)) in out.iter_mut().zip(action).zip(offset.iter().zip(scale)) {
+        *t = o + s * if a.is_finite() { a } else { 0.0 };
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

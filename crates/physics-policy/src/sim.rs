@@ -88,9 +88,11 @@ pub struct HumanoidSim {
     box_body: Option<(RigidBodyHandle, Vec3)>,
     projectiles: Vec<RigidBodyHandle>,
     friction: f32,
+    /// The humanoid's weight (the helper carries a share of it), N.
+    weight_n: f32,
 }
 
-fn pose(t: Vec3, r: Quat) -> Pose {
+fn rapier_pose(t: Vec3, r: Quat) -> Pose {
     Pose::from_parts(t, r)
 }
 
@@ -197,6 +199,7 @@ impl HumanoidSim {
             joints[b] = Some(world.insert_impulse_joint(bodies[parent], h, joint));
         }
         HumanoidSim {
+            weight_n: 9.81 * spec.mass_kg(),
             spec,
             world,
             bodies,
@@ -268,7 +271,7 @@ impl HumanoidSim {
     /// 0.95 m (full support 0.3 m below standing height, none above 0.95 m). Applied
     /// until changed; `assist = 0` removes it.
     pub fn set_assist(&mut self, assist: f32) {
-        let weight_n = 9.81 * self.spec.mass_kg();
+        let weight_n = self.weight_n;
         let Some(rb) = self.world.bodies.get_mut(self.bodies[0]) else {
             return;
         };
@@ -333,7 +336,7 @@ impl HumanoidSim {
         };
         for b in 0..BODY_COUNT {
             if let Some(rb) = self.world.bodies.get_mut(self.bodies[b]) {
-                rb.set_position(pose_from(pos[b], rot[b]), true);
+                rb.set_position(rapier_pose(pos[b], rot[b]), true);
                 // Velocity of the body origin -> velocity of its centre of mass.
                 let com_offset = rot[b] * rb.mass_properties().local_mprops.local_com;
                 rb.set_linvel(vel[b] + ang[b].cross(com_offset), true);
@@ -345,6 +348,17 @@ impl HumanoidSim {
             .impulse_joints
             .iter_mut()
             .for_each(|(_, j)| j.impulses = Default::default());
+    }
+
+    /// Stands the humanoid at rest on the floor at `position` (horizontal), facing `yaw`
+    /// (radians about +Y, 0 = +Z), at rest.
+    pub fn stand_at(&mut self, position: Vec3, yaw: f32) {
+        let mut p = PhysPose {
+            root_translation: Vec3::new(position.x, self.spec.stand_height_m, position.z),
+            rotations: [Quat::IDENTITY; BODY_COUNT],
+        };
+        p.rotations[0] = Quat::from_rotation_y(yaw);
+        self.set_pose(&p, None);
     }
 
     /// Adds static furniture as a triangle-mesh collider (exact geometry; rapier's
@@ -379,7 +393,7 @@ impl HumanoidSim {
     pub fn set_box(&mut self, size_m: Vec3, mass_kg: f32, position: Vec3, rotation: Quat) {
         self.remove_box();
         let rb = RigidBodyBuilder::dynamic()
-            .pose(pose(position, rotation))
+            .pose(rapier_pose(position, rotation))
             .can_sleep(false)
             .build();
         let h = self.world.insert_body(rb);
@@ -423,7 +437,7 @@ impl HumanoidSim {
         if let Some((h, _)) = self.box_body
             && let Some(rb) = self.world.bodies.get_mut(h)
         {
-            rb.set_position(pose(position, rotation), true);
+            rb.set_position(rapier_pose(position, rotation), true);
             rb.set_linvel(Vec3::ZERO, true);
             rb.set_angvel(Vec3::ZERO, true);
         }
@@ -456,26 +470,4 @@ impl HumanoidSim {
             self.world.remove_body_with_colliders(h, true);
         }
     }
-
-    /// Smallest distance from `point` to any furniture (for success tests and debugging);
-    /// `None` without furniture.
-    pub fn furniture_distance(&self, point: Vec3) -> Option<f32> {
-        let q = self
-            .world
-            .query_pipeline_with_filter(QueryFilter::default().groups(InteractionGroups::new(
-                GROUP_HUMANOID,
-                GROUP_WORLD,
-                InteractionTestMode::And,
-            )));
-        let _ = q;
-        self.furniture
-            .iter()
-            .filter_map(|h| self.world.colliders.get(*h))
-            .map(|c| c.shape().distance_to_point(c.position(), point, true))
-            .reduce(f32::min)
-    }
-}
-
-fn pose_from(t: Vec3, r: Quat) -> Pose {
-    pose(t, r)
 }

@@ -31,18 +31,17 @@ pub const OFFSET_OBJECT: usize = 105;
 
 /// The rotation that removes the pelvis's heading (its yaw about +Y).
 pub fn heading_inverse(root: Quat) -> Quat {
-    let f = root * Vec3::Z;
-    let yaw = f.x.atan2(f.z);
-    if f.x.abs() + f.z.abs() < 1e-6 {
-        return Quat::IDENTITY;
-    }
-    Quat::from_rotation_y(-yaw)
+    Quat::from_rotation_y(-heading(root))
 }
 
-/// Heading angle (radians about +Y, 0 = facing +Z).
+/// Heading angle (radians about +Y, 0 = facing +Z; 0 when the forward axis is vertical).
 pub fn heading(root: Quat) -> f32 {
     let f = root * Vec3::Z;
-    f.x.atan2(f.z)
+    if f.x.abs() + f.z.abs() < 1e-6 {
+        0.0
+    } else {
+        f.x.atan2(f.z)
+    }
 }
 
 /// Two columns of a rotation: where +Z (forward) and +Y (up) go.

@@ -136,13 +136,9 @@ impl CharacterController for InterphysCharacter {
                 };
             if self.fallen_s > 2.0 || self.failed.is_some() {
                 let yaw = hsi_physics_policy::state::heading(self.character.states().rotation[0]);
-                match build(&self.scene, Vec3::new(pelvis.x, 0.0, pelvis.z), yaw) {
-                    Ok(c) => {
-                        self.character = c;
-                        self.failed = None;
-                    }
-                    Err(e) => self.failed = Some(e),
-                }
+                self.character
+                    .respawn(Vec3::new(pelvis.x, 0.0, pelvis.z), yaw);
+                self.failed = None;
                 self.goal = None;
                 self.fallen_s = 0.0;
                 break;
