@@ -434,14 +434,7 @@ fn draw_sheet(
         Vec3::new(hi.x + 1.2, 0.0, hi.z + 1.2),
     );
     for o in floor.objects() {
-        scene.add(
-            o.name.clone(),
-            o.category,
-            o.world_from_object,
-            o.mesh.clone(),
-            Vec::new(),
-            o.source.clone(),
-        );
+        scene.add_copy(o);
     }
     let png = crate::plan::draw(&scene, 70.0, crate::plan::View::Iso, &overlay)?;
     hsi_core::io::write_atomic(path, &png)?;

@@ -7,6 +7,7 @@ mod eval_interphys;
 mod motion_cmd;
 mod navmesh_cmd;
 mod plan;
+mod prox_cmd;
 mod scene_cmd;
 mod sdf_cmd;
 
@@ -40,6 +41,12 @@ enum Command {
     Motion(motion_cmd::MotionCommand),
     #[command(subcommand)]
     Dataset(dataset_cmd::DatasetCommand),
+    /// Fit bodies to observations (PROX: keypoints, optional depth, scene constraints).
+    #[command(subcommand)]
+    Fit(prox_cmd::FitCommand),
+    /// Benchmarks with exact ground truth (PROX fitting ablation).
+    #[command(subcommand)]
+    Bench(prox_cmd::BenchCommand),
     /// Evaluate controllers in generated rooms (success rates, errors, penetration, diversity).
     #[command(subcommand)]
     Eval(eval_cmd::EvalCommand),
@@ -55,6 +62,8 @@ fn main() -> ExitCode {
         Command::Motion(cmd) => motion_cmd::run(cmd),
         Command::Dataset(cmd) => dataset_cmd::run(cmd),
         Command::Eval(cmd) => eval_cmd::run(cmd),
+        Command::Fit(cmd) => prox_cmd::run_fit(cmd),
+        Command::Bench(cmd) => prox_cmd::run_bench(cmd),
     };
     match result {
         Ok(code) => code,

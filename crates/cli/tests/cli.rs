@@ -914,3 +914,99 @@ fn eval_interphys_rejects_bad_policies_and_objects() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("carry"));
 }
+
+#[test]
+fn bench_prox_exports_frames_that_fit_prox_reads() {
+    let dir = tmp("prox");
+    let d = dir.to_str().unwrap();
+    let out = hsi_ok(&[
+        "bench",
+        "prox",
+        "--frames",
+        "2",
+        "--seed",
+        "4",
+        "--configs",
+        "rgb,prox-d",
+        "--sdf-spacing-m",
+        "0.1",
+        "--export",
+        d,
+        "--json",
+    ]);
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for config in ["rgb", "prox-d"] {
+        let c = &report["configs"][config];
+        for key in [
+            "pje_mm",
+            "v2v_mm",
+            "p_pje_mm",
+            "p_v2v_mm",
+            "penetration_mean_cm",
+            "seconds_per_frame",
+        ] {
+            assert!(c[key].as_f64().unwrap().is_finite(), "{config}.{key}: {c}");
+        }
+        assert_eq!(c["frames"], 2);
+    }
+    let f = dir.join("frame000");
+    let p = |n: &str| f.join(n).to_str().unwrap().to_string();
+    let fit = dir.join("fit.json");
+    let glb = dir.join("fit.glb");
+    hsi_ok(&[
+        "fit",
+        "prox",
+        "--scene",
+        &p("scene.json"),
+        "--keypoints",
+        &p("keypoints.json"),
+        "--camera",
+        &p("camera.json"),
+        "--depth",
+        &p("depth.png"),
+        "--mask",
+        &p("mask.png"),
+        "--sdf-spacing-m",
+        "0.1",
+        "-o",
+        fit.to_str().unwrap(),
+        "--glb",
+        glb.to_str().unwrap(),
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&fit).unwrap()).unwrap();
+    assert_eq!(v["fit"]["config"], "prox-d");
+    assert!(v["fit"]["energies"]["total"].as_f64().unwrap().is_finite());
+    assert!(v["fit"]["iterations"].as_u64().unwrap() > 0);
+    assert_eq!(v["fit"]["betas"].as_array().unwrap().len(), 16);
+    assert!(std::fs::metadata(&glb).unwrap().len() > 100_000);
+    // Malformed keypoints: exit 1 and one line naming the file; nothing written.
+    let bad = dir.join("bad_keypoints.json");
+    std::fs::write(&bad, r#"{"people": [{"pose_keypoints_2d": [1, 2, 3]}]}"#).unwrap();
+    let out2 = dir.join("never.json");
+    let r = hsi(&[
+        "fit",
+        "prox",
+        "--scene",
+        &p("scene.json"),
+        "--keypoints",
+        bad.to_str().unwrap(),
+        "--camera",
+        &p("camera.json"),
+        "--terms",
+        "rgb",
+        "--sdf-spacing-m",
+        "0.1",
+        "-o",
+        out2.to_str().unwrap(),
+    ]);
+    assert_eq!(r.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("bad_keypoints.json") && err.contains("3 values"),
+        "{err}"
+    );
+    assert!(!out2.exists());
+    let r = hsi(&["bench", "prox", "--frames", "1", "--configs", "nope"]);
+    assert_eq!(r.status.code(), Some(1));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

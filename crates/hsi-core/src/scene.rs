@@ -138,6 +138,19 @@ impl Scene {
         id
     }
 
+    /// Adds a copy of another scene's object (mesh shared, anchors dropped), e.g. to draw or
+    /// bake a subset of a room.
+    pub fn add_copy(&mut self, o: &SceneObject) -> ObjectId {
+        self.add(
+            o.name.clone(),
+            o.category,
+            o.world_from_object,
+            o.mesh.clone(),
+            Vec::new(),
+            o.source.clone(),
+        )
+    }
+
     /// Adds a procedural piece, building its mesh and anchors from the spec.
     pub fn add_procedural(
         &mut self,

@@ -221,4 +221,134 @@ mod jacobians {
             .unwrap();
         check("vertices", &jac, &|xs| forward(2, xs), &x);
     }
+
+    #[test]
+    fn vertex_gradient_is_the_transposed_vertex_jacobian() {
+        use hsi_core::body::VertexGradScratch;
+        let m = model();
+        let ns = m.shape_count();
+        let betas: Vec<f32> = (0..ns).map(|s| 0.3 * ((s as f32) * 1.7).sin()).collect();
+        let mut pose = BodyPose::default();
+        for (j, r) in pose.rotations.iter_mut().enumerate() {
+            let t = j as f32;
+            *r = hsi_core::glam::Vec3::new((t * 0.9).sin(), (t * 1.3).cos(), (t * 0.4).sin()) * 0.4;
+        }
+        pose.translation = hsi_core::glam::Vec3::new(0.3, -0.2, 1.1);
+        let mut shape = BodyShape::default();
+        m.shape(&betas, &mut shape).unwrap();
+        let idx: Vec<u32> = (0..m.vertex_count() as u32).step_by(97).collect();
+        let grads: Vec<(u32, hsi_core::glam::Vec3)> = idx
+            .iter()
+            .map(|&v| {
+                let f = v as f32;
+                (
+                    v,
+                    hsi_core::glam::Vec3::new(f.sin(), (f * 0.7).cos(), (f * 0.3).sin()),
+                )
+            })
+            .collect();
+        let (mut out, mut jac) = (BodyOutput::default(), Jacobian::default());
+        m.vertex_jacobian(&shape, &pose, &idx, &mut out, &mut jac)
+            .unwrap();
+        let mut grad = vec![0.0f32; shape_column(ns)];
+        let mut scratch = VertexGradScratch::default();
+        m.vertex_gradient(&shape, &pose, &out, &grads, &mut scratch, &mut grad)
+            .unwrap();
+        for (c, &got) in grad.iter().enumerate() {
+            let want: f64 = grads
+                .iter()
+                .enumerate()
+                .map(|(r, (_, g))| {
+                    (0..3)
+                        .map(|k| jac.get(3 * r + k, c) as f64 * g[k] as f64)
+                        .sum::<f64>()
+                })
+                .sum();
+            assert!(
+                (got as f64 - want).abs() <= 1e-3 * want.abs().max(1.0),
+                "column {c}: {got} vs {want}"
+            );
+        }
+        // Wrong sizes are errors, not panics.
+        assert!(
+            m.vertex_gradient(&shape, &pose, &out, &grads, &mut scratch, &mut grad[..3])
+                .is_err()
+        );
+        assert!(
+            m.vertex_gradient(
+                &shape,
+                &pose,
+                &out,
+                &[(u32::MAX, grads[0].1)],
+                &mut scratch,
+                &mut grad
+            )
+            .is_err()
+        );
+    }
+
+    #[test]
+    fn basis_and_rest_joints_from_betas_match_the_full_shape() {
+        let m = model();
+        let ns = m.shape_count();
+        let betas: Vec<f32> = (0..ns).map(|s| 0.5 * ((s as f32) * 0.9).cos()).collect();
+        let (mut zero, mut full) = (BodyShape::default(), BodyShape::default());
+        m.shape(&[], &mut zero).unwrap();
+        m.shape(&betas, &mut full).unwrap();
+        let (mut b0, mut bf, mut bb) = (
+            KeypointBasis::default(),
+            KeypointBasis::default(),
+            KeypointBasis::default(),
+        );
+        m.keypoint_basis(&zero, &mut b0);
+        m.keypoint_basis(&full, &mut bf);
+        m.keypoint_basis_at(&b0, &betas, &mut bb);
+        let joints = m.rest_joints(&betas);
+        for (a, b) in joints.iter().zip(&full.rest_joints) {
+            assert!((*a - *b).length() < 1e-5);
+        }
+        // Same keypoints from either basis.
+        let pose = BodyPose::default();
+        let mut scratch = BodyOutput::default();
+        let (mut k1, mut k2, mut jac) = (Vec::new(), Vec::new(), Jacobian::default());
+        m.keypoints_with_jacobian(&full, &bf, &pose, &mut scratch, &mut k1, &mut jac)
+            .unwrap();
+        let mut mixed = zero.clone();
+        mixed.rest_joints = joints;
+        m.keypoints_with_jacobian(&mixed, &bb, &pose, &mut scratch, &mut k2, &mut jac)
+            .unwrap();
+        for (a, b) in k1.iter().zip(&k2) {
+            assert!((*a - *b).length() < 1e-4, "{a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn subset_posing_matches_the_full_pass() {
+        let m = model();
+        let betas: Vec<f32> = (0..m.shape_count())
+            .map(|s| 0.4 * (s as f32).sin())
+            .collect();
+        let mut pose = BodyPose::default();
+        for (j, r) in pose.rotations.iter_mut().enumerate() {
+            *r = hsi_core::glam::Vec3::new((j as f32).cos(), 0.3, (j as f32 * 0.5).sin()) * 0.3;
+        }
+        let (mut full_shape, mut full) = (BodyShape::default(), BodyOutput::default());
+        m.shape(&betas, &mut full_shape).unwrap();
+        m.pose(&full_shape, &pose, &mut full).unwrap();
+        let idx: Vec<u32> = (0..m.vertex_count() as u32).step_by(13).collect();
+        let (mut shape, mut out) = (BodyShape::default(), BodyOutput::default());
+        m.shape(&[], &mut shape).unwrap();
+        m.shape_and_pose_vertices(&betas, &pose, &idx, &mut shape, &mut out)
+            .unwrap();
+        for &v in &idx {
+            let v = v as usize;
+            assert!((out.vertices[v] - full.vertices[v]).length() < 1e-5);
+            assert!((shape.rest_vertices[v] - full_shape.rest_vertices[v]).length() < 1e-5);
+        }
+        assert!((out.joints[5] - full.joints[5]).length() < 1e-5);
+        assert!(
+            m.shape_and_pose_vertices(&betas, &pose, &[u32::MAX], &mut shape, &mut out)
+                .is_err()
+        );
+    }
 }

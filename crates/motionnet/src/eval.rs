@@ -167,14 +167,7 @@ pub fn eval_room(
         .iter()
         .filter(|o| o.category != Category::Floor)
     {
-        solid.add(
-            o.name.clone(),
-            o.category,
-            o.world_from_object,
-            o.mesh.clone(),
-            Vec::new(),
-            o.source.clone(),
-        );
+        solid.add_copy(o);
     }
     let size = solid.world_aabb().size() + Vec3::splat(0.2);
     let dims = size

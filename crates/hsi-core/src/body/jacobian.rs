@@ -326,3 +326,140 @@ impl BodyModel {
         Ok(())
     }
 }
+
+impl BodyModel {
+    /// Gradient of an energy through linear blend skinning: given `∂E/∂v` for some vertices
+    /// of the body posed in `out` (by [`BodyModel::pose`] with the same `shape` and `pose`),
+    /// adds `(∂v/∂x)ᵀ ∂E/∂v` to `grad` (columns as [`shape_column`], length 3 + 66 + S).
+    ///
+    /// This is what a fitter needs every evaluation: it costs O(influences) per vertex, where
+    /// the dense [`BodyModel::vertex_jacobian`] would cost O(vertices x columns).
+    pub fn vertex_gradient(
+        &self,
+        shape: &BodyShape,
+        pose: &BodyPose,
+        out: &BodyOutput,
+        vertex_grads: &[(u32, Vec3)],
+        scratch: &mut VertexGradScratch,
+        grad: &mut [f32],
+    ) -> Result<()> {
+        self.check(shape, pose)?;
+        let (ns, nv) = (self.shape_count(), self.vertex_count());
+        if grad.len() != shape_column(ns) {
+            return Err(crate::HsiError::BodyParams(format!(
+                "gradient has {} entries, the model has {}",
+                grad.len(),
+                shape_column(ns)
+            )));
+        }
+        if out.vertices.len() != nv {
+            return Err(crate::HsiError::BodyParams(
+                "the body was not posed by this model".into(),
+            ));
+        }
+        let posed = self.posed(pose, out, std::mem::take(&mut scratch.dpos));
+        let j0 = &shape.rest_joints;
+        let mut torque = [Vec3::ZERO; JOINT_COUNT];
+        let mut force = [Vec3::ZERO; JOINT_COUNT];
+        scratch.local.clear();
+        scratch.local.resize(nv, Vec3::ZERO);
+        let mut any_local = false;
+        for &(v, g) in vertex_grads {
+            let v = v as usize;
+            if v >= nv {
+                return Err(crate::HsiError::BodyParams(format!(
+                    "vertex {v} is past the {nv} vertices"
+                )));
+            }
+            let rest = shape.rest_vertices[v];
+            for e in self.skin_offsets[v] as usize..self.skin_offsets[v + 1] as usize {
+                let j = self.skin_joints[e] as usize;
+                let w = self.skin_weights[e];
+                let p = posed.rot[j] * (rest - j0[j]) + posed.pos[j];
+                torque[j] += p.cross(g) * w;
+                force[j] += g * w;
+                if ns > 0 {
+                    scratch.local[v] += posed.rot[j].transpose() * g * w;
+                    any_local = true;
+                }
+            }
+        }
+        // Shape: the rest-vertex part, then the joints' part.
+        if any_local {
+            for s in 0..ns {
+                let dirs = &self.shape_dirs[s * nv..(s + 1) * nv];
+                let mut acc = 0.0f64;
+                for (u, d) in scratch.local.iter().zip(dirs) {
+                    acc += u.dot(*d) as f64;
+                }
+                grad[shape_column(s)] += acc as f32;
+            }
+        }
+        for j in 0..JOINT_COUNT {
+            if force[j] == Vec3::ZERO {
+                continue;
+            }
+            let local_force = posed.rot[j].transpose() * force[j];
+            for s in 0..ns {
+                grad[shape_column(s)] += force[j].dot(posed.dpos[j * ns + s])
+                    - local_force.dot(self.joint_shape_dirs[s][j]);
+            }
+        }
+        // Rotations: subtree sums, leaves first.
+        for j in (1..JOINT_COUNT).rev() {
+            let p = PARENTS[j] as usize;
+            torque[p] += torque[j];
+            force[p] += force[j];
+        }
+        for k in 0..3 {
+            grad[k] += force[0][k];
+        }
+        for m in 0..JOINT_COUNT {
+            let about = torque[m] - posed.pos[m].cross(force[m]);
+            let g = posed.omega[m].transpose() * about;
+            let c = pose_column(m);
+            grad[c] += g.x;
+            grad[c + 1] += g.y;
+            grad[c + 2] += g.z;
+        }
+        scratch.dpos = posed.dpos;
+        Ok(())
+    }
+}
+
+/// Buffers [`BodyModel::vertex_gradient`] reuses between calls.
+#[derive(Debug, Clone, Default)]
+pub struct VertexGradScratch {
+    dpos: Vec<Vec3>,
+    local: Vec<Vec3>,
+}
+
+impl BodyModel {
+    /// Rest joints of `betas` alone (missing coefficients are 0): what keypoint-only fitting
+    /// needs without re-blending 13k rest vertices.
+    pub fn rest_joints(&self, betas: &[f32]) -> [Vec3; JOINT_COUNT] {
+        let mut j = self.joint_template;
+        for (k, &b) in betas.iter().enumerate().take(self.shape_count()) {
+            for (r, d) in j.iter_mut().zip(&self.joint_shape_dirs[k]) {
+                *r += *d * b;
+            }
+        }
+        j
+    }
+
+    /// The keypoint basis of `betas` from the basis of the zero shape: the basis is linear
+    /// in the shape, so this costs O(keypoints x joints x S) instead of a pass over every
+    /// keypoint vertex.
+    pub fn keypoint_basis_at(&self, zero: &KeypointBasis, betas: &[f32], out: &mut KeypointBasis) {
+        let ns = zero.shape_count;
+        out.shape_count = ns;
+        out.c.clone_from(&zero.c);
+        out.da.clone_from(&zero.da);
+        out.a.clone_from(&zero.a);
+        for (i, a) in out.a.iter_mut().enumerate() {
+            for (s, &b) in betas.iter().enumerate().take(ns) {
+                *a += zero.da[i * ns + s] * b;
+            }
+        }
+    }
+}

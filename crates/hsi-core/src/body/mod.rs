@@ -15,7 +15,9 @@ mod jacobian;
 mod openpose;
 pub mod safetensors;
 
-pub use jacobian::{Jacobian, KeypointBasis, pose_column, right_jacobian, shape_column};
+pub use jacobian::{
+    Jacobian, KeypointBasis, VertexGradScratch, pose_column, right_jacobian, shape_column,
+};
 pub use openpose::{BODY25_NAMES, body25_from_coco};
 
 use crate::error::{HsiError, Result};
@@ -485,5 +487,64 @@ impl BodyModel {
             })
             .collect();
         (verts, world.map(|w| w.translation), kps)
+    }
+}
+
+impl BodyModel {
+    /// [`BodyModel::shape`] and [`BodyModel::pose`] for the listed vertices only: their rest
+    /// positions in `shape` and posed positions in `out` (sized for the whole body; other
+    /// vertices keep stale values), plus joints and joint transforms. For fitters whose
+    /// energy at a stage reads a few thousand of the 13k vertices.
+    pub fn shape_and_pose_vertices(
+        &self,
+        betas: &[f32],
+        pose: &BodyPose,
+        vertices: &[u32],
+        shape: &mut BodyShape,
+        out: &mut BodyOutput,
+    ) -> Result<()> {
+        let nv = self.vertex_count();
+        if betas.len() > self.shape_count() || betas.iter().any(|b| !b.is_finite()) {
+            return Err(HsiError::BodyParams(
+                "shape coefficients: too many or not finite".into(),
+            ));
+        }
+        if pose.rotations.iter().any(|r| !r.is_finite()) || !pose.translation.is_finite() {
+            return Err(HsiError::BodyParams("a pose value is not finite".into()));
+        }
+        if let Some(&v) = vertices.iter().find(|&&v| v as usize >= nv) {
+            return Err(HsiError::BodyParams(format!(
+                "vertex {v} is past the {nv} vertices"
+            )));
+        }
+        if shape.rest_vertices.len() != nv {
+            self.shape(betas, shape)?;
+        }
+        shape.betas.clear();
+        shape.betas.extend_from_slice(betas);
+        shape.rest_joints = self.rest_joints(betas);
+        for &v in vertices {
+            let v = v as usize;
+            let mut p = self.template[v];
+            for (k, &b) in betas.iter().enumerate() {
+                p += self.shape_dirs[k * nv + v] * b;
+            }
+            shape.rest_vertices[v] = p;
+        }
+        let skin = self.skinning(shape, pose, out);
+        out.vertices.resize(nv, Vec3::ZERO);
+        for &v in vertices {
+            let v = v as usize;
+            let mut m = Mat3A::ZERO;
+            let mut t = Vec3A::ZERO;
+            for e in self.skin_offsets[v] as usize..self.skin_offsets[v + 1] as usize {
+                let s = &skin[self.skin_joints[e] as usize];
+                let w = self.skin_weights[e];
+                m += s.matrix3 * w;
+                t += s.translation * w;
+            }
+            out.vertices[v] = (m * Vec3A::from(shape.rest_vertices[v]) + t).into();
+        }
+        Ok(())
     }
 }
