@@ -196,8 +196,8 @@ fn posed(body: &ProxBody, params: &[f64]) -> Result<BodyOutput> {
 
 /// Mean depth of the vertices inside the scene (0 when none) and the deepest, centimetres.
 fn penetration_cm(body: &ProxBody, r: &FitResult, sdf: &hsi_sdf::SdfGrid) -> Result<(f64, f64)> {
-    let out = posed(body, &r.params)?;
-    Ok(penetration_of(&out.vertices, sdf))
+    let (mean, max, _) = penetration_stats(&posed(body, &r.params)?.vertices, sdf);
+    Ok((mean, max))
 }
 
 /// Penetration of a posed body: mean depth of the vertices inside the scene (0 when none),
@@ -217,11 +217,6 @@ fn penetration_stats(verts: &[Vec3], sdf: &hsi_sdf::SdfGrid) -> (f64, f64, f64) 
         100.0 * max,
         n as f64 / verts.len().max(1) as f64,
     )
-}
-
-fn penetration_of(verts: &[Vec3], sdf: &hsi_sdf::SdfGrid) -> (f64, f64) {
-    let (m, x, _) = penetration_stats(verts, sdf);
-    (m, x)
 }
 
 fn write_glb(body: &ProxBody, r: &FitResult, scene: &hsi_core::Scene, path: &Path) -> Result<()> {
@@ -414,7 +409,7 @@ pub fn run_bench(cmd: BenchCommand) -> Result<ExitCode> {
     let gt_pen: f64 = gts
         .iter()
         .zip(&frames)
-        .map(|(g, f)| penetration_of(&g.vertices, &rooms[f.room].sdf).0)
+        .map(|(g, f)| penetration_stats(&g.vertices, &rooms[f.room].sdf).0)
         .sum::<f64>()
         / frames.len() as f64;
     let doc = json!({

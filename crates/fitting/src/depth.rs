@@ -1,5 +1,5 @@
 //! PROX-D's data: a depth image and a body mask turned into a segmented point cloud, the
-//! body's camera-visible vertices (a small z-buffer), and nearest-neighbour grids for the
+//! body's camera-visible vertices (a small z-buffer), and nearest-neighbour trees for the
 //! two chamfer directions.
 
 use crate::camera::Camera;
@@ -11,16 +11,16 @@ use std::path::Path;
 /// the spread of the points (a uniform grid degrades when a line search flings the body far
 /// from the scan), rebuilt in O(n log n) into reused buffers.
 #[derive(Debug, Clone, Default)]
-pub struct PointGrid {
+pub struct PointTree {
     /// Point indices in tree order: the median of each range is its node.
     order: Vec<u32>,
     /// Split axis of the node at each position of `order`.
     axis: Vec<u8>,
 }
 
-impl PointGrid {
-    /// Rebuilds over `points` (`_cell_m` is unused; kept for callers tuned to grids).
-    pub fn rebuild(&mut self, points: &[Vec3], _cell_m: f32) {
+impl PointTree {
+    /// Rebuilds over `points` (non-finite ones are left out).
+    pub fn rebuild(&mut self, points: &[Vec3]) {
         self.order.clear();
         self.order.extend(0..points.len() as u32);
         self.axis.clear();
@@ -102,6 +102,78 @@ impl PointGrid {
     }
 }
 
+/// A camera-depth z-buffer of a triangle mesh at `scale` x the camera's image, shared by
+/// the visibility test and the benchmark's depth rendering.
+pub(crate) struct ZBuffer {
+    pub width: usize,
+    pub height: usize,
+    /// Camera-frame depth per pixel, infinite where nothing was drawn.
+    pub depth: Vec<f64>,
+    /// Each vertex's pixel coordinates (at `scale`) and camera depth; NaN pixels behind it.
+    pub projected: Vec<(f64, f64, f64)>,
+}
+
+impl ZBuffer {
+    pub fn render(camera: &Camera, verts: &[Vec3], faces: &[[u32; 3]], scale: f64) -> ZBuffer {
+        let (w, h) = (
+            ((camera.width as f64 * scale).ceil() as usize).max(1),
+            ((camera.height as f64 * scale).ceil() as usize).max(1),
+        );
+        let (r, t) = camera.camera_from_world();
+        let proj: Vec<(f64, f64, f64)> = verts
+            .iter()
+            .map(|v| {
+                let c = r * v.as_dvec3() + t;
+                match camera.project_camera(c) {
+                    Some(px) => (px.x * scale, px.y * scale, c.z),
+                    None => (f64::NAN, f64::NAN, -1.0),
+                }
+            })
+            .collect();
+        let mut zbuf = vec![f64::INFINITY; w * h];
+        for f in faces {
+            let [a, b, c] = f.map(|i| proj[i as usize]);
+            // Faces at the camera (a line search probing a wild step) would cover the image.
+            if a.2 <= 0.1 || b.2 <= 0.1 || c.2 <= 0.1 {
+                continue;
+            }
+            let x0 = a.0.min(b.0).min(c.0).floor().max(0.0) as usize;
+            let x1 = (a.0.max(b.0).max(c.0).ceil() as isize).min(w as isize - 1);
+            let y0 = a.1.min(b.1).min(c.1).floor().max(0.0) as usize;
+            let y1 = (a.1.max(b.1).max(c.1).ceil() as isize).min(h as isize - 1);
+            if x1 < 0 || y1 < 0 || (x1 - x0 as isize) * (y1 - y0 as isize) > (w * h / 16) as isize {
+                continue;
+            }
+            let area = (b.0 - a.0) * (c.1 - a.1) - (c.0 - a.0) * (b.1 - a.1);
+            if area.abs() < 1e-12 {
+                continue;
+            }
+            for y in y0..=y1 as usize {
+                for x in x0..=x1 as usize {
+                    let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
+                    let w0 = ((b.0 - px) * (c.1 - py) - (c.0 - px) * (b.1 - py)) / area;
+                    let w1 = ((c.0 - px) * (a.1 - py) - (a.0 - px) * (c.1 - py)) / area;
+                    let w2 = 1.0 - w0 - w1;
+                    if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
+                        continue;
+                    }
+                    let z = w0 * a.2 + w1 * b.2 + w2 * c.2;
+                    let cell = &mut zbuf[y * w + x];
+                    if z < *cell {
+                        *cell = z;
+                    }
+                }
+            }
+        }
+        ZBuffer {
+            width: w,
+            height: h,
+            depth: zbuf,
+            projected: proj,
+        }
+    }
+}
+
 /// Vertices visible from the camera: in front of it, inside the image, and not behind the
 /// body's own surface by more than `tolerance_m` in a z-buffer of `scale` x the image size.
 pub fn visible_vertices(
@@ -113,61 +185,13 @@ pub fn visible_vertices(
     out: &mut Vec<u32>,
 ) {
     out.clear();
-    let (w, h) = (
-        ((camera.width as f64 * scale).ceil() as usize).max(1),
-        ((camera.height as f64 * scale).ceil() as usize).max(1),
-    );
-    let (r, t) = camera.camera_from_world();
-    let proj: Vec<(f64, f64, f64)> = verts
-        .iter()
-        .map(|v| {
-            let c = r * v.as_dvec3() + t;
-            match camera.project_camera(c) {
-                Some(px) => (px.x * scale, px.y * scale, c.z),
-                None => (f64::NAN, f64::NAN, -1.0),
-            }
-        })
-        .collect();
-    let mut zbuf = vec![f64::INFINITY; w * h];
-    for f in faces {
-        let [a, b, c] = f.map(|i| proj[i as usize]);
-        // Faces at the camera (a line search probing a wild step) would cover the image.
-        if a.2 <= 0.1 || b.2 <= 0.1 || c.2 <= 0.1 {
-            continue;
-        }
-        let x0 = a.0.min(b.0).min(c.0).floor().max(0.0) as usize;
-        let x1 = (a.0.max(b.0).max(c.0).ceil() as isize).min(w as isize - 1);
-        let y0 = a.1.min(b.1).min(c.1).floor().max(0.0) as usize;
-        let y1 = (a.1.max(b.1).max(c.1).ceil() as isize).min(h as isize - 1);
-        if x1 < 0 || y1 < 0 || (x1 - x0 as isize) * (y1 - y0 as isize) > (w * h / 16) as isize {
-            continue;
-        }
-        let area = (b.0 - a.0) * (c.1 - a.1) - (c.0 - a.0) * (b.1 - a.1);
-        if area.abs() < 1e-12 {
-            continue;
-        }
-        for y in y0..=y1 as usize {
-            for x in x0..=x1 as usize {
-                let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
-                let w0 = ((b.0 - px) * (c.1 - py) - (c.0 - px) * (b.1 - py)) / area;
-                let w1 = ((c.0 - px) * (a.1 - py) - (a.0 - px) * (c.1 - py)) / area;
-                let w2 = 1.0 - w0 - w1;
-                if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
-                    continue;
-                }
-                let z = w0 * a.2 + w1 * b.2 + w2 * c.2;
-                let cell = &mut zbuf[y * w + x];
-                if z < *cell {
-                    *cell = z;
-                }
-            }
-        }
-    }
-    for (i, &(x, y, z)) in proj.iter().enumerate() {
+    let zb = ZBuffer::render(camera, verts, faces, scale);
+    let (w, h) = (zb.width, zb.height);
+    for (i, &(x, y, z)) in zb.projected.iter().enumerate() {
         if z <= 0.0 || !(x >= 0.0 && y >= 0.0) || x >= w as f64 || y >= h as f64 {
             continue;
         }
-        if z <= zbuf[y as usize * w + x as usize] + tolerance_m {
+        if z <= zb.depth[y as usize * w + x as usize] + tolerance_m {
             out.push(i as u32);
         }
     }
@@ -270,7 +294,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn grid_nearest_matches_brute_force() {
+    fn tree_nearest_matches_brute_force() {
         let mut s = 11u32;
         let mut rnd = || {
             s = s.wrapping_mul(1664525).wrapping_add(1013904223);
@@ -279,8 +303,8 @@ mod tests {
         let pts: Vec<Vec3> = (0..500)
             .map(|_| Vec3::new(rnd(), rnd() * 0.5, rnd() * 2.0))
             .collect();
-        let mut g = PointGrid::default();
-        g.rebuild(&pts, 0.07);
+        let mut g = PointTree::default();
+        g.rebuild(&pts);
         for _ in 0..300 {
             let q = Vec3::new(rnd() * 3.0 - 1.0, rnd() * 2.0 - 0.5, rnd() * 4.0 - 1.0);
             let got = g.nearest(&pts, q).unwrap();
@@ -292,7 +316,7 @@ mod tests {
                 "{q}"
             );
         }
-        g.rebuild(&[], 0.1);
+        g.rebuild(&[]);
         assert!(g.nearest(&pts, Vec3::ZERO).is_none());
     }
 }

@@ -8,7 +8,7 @@
 //! squared, the others as given.
 
 use crate::camera::Camera;
-use crate::depth::{PointGrid, visible_vertices};
+use crate::depth::{PointTree, visible_vertices};
 use crate::keypoints::{Body25Map, Keypoints2d};
 use crate::prior::{BendingPrior, GmmPrior, POSE_DIM};
 use crate::robust::{gmof, gmof_unscaled};
@@ -133,6 +133,8 @@ pub struct ProxBody {
     depth_vertex: Vec<bool>,
     zero_shape: BodyShape,
     zero_basis: KeypointBasis,
+    /// BODY_25 keypoints of the mean shape at rest (for the initial depth guess).
+    pub rest_body25: [DVec3; 25],
 }
 
 impl ProxBody {
@@ -146,6 +148,9 @@ impl ProxBody {
         model.shape(&[], &mut zero_shape)?;
         let mut zero_basis = KeypointBasis::default();
         model.keypoint_basis(&zero_shape, &mut zero_basis);
+        let mut rest = BodyOutput::default();
+        model.pose(&zero_shape, &BodyPose::default(), &mut rest)?;
+        let rest_body25 = body25.apply(&rest.keypoints);
         let bending = BendingPrior::from_rest(&zero_shape.rest_joints);
         let part = |name: &str| model.part_names.iter().position(|p| p == name);
         let contact_parts: Vec<usize> = CONTACT_PARTS.iter().filter_map(|n| part(n)).collect();
@@ -205,6 +210,7 @@ impl ProxBody {
             depth_vertex,
             zero_shape,
             zero_basis,
+            rest_body25,
         })
     }
 
@@ -297,9 +303,12 @@ pub struct Workspace {
     pairs: Vec<(u32, Vec3)>,
     vscratch: VertexGradScratch,
     grad32: Vec<f32>,
-    scan_grid: Option<PointGrid>,
-    body_grid: PointGrid,
+    scan_tree: Option<PointTree>,
+    body_tree: PointTree,
     body_points: Vec<Vec3>,
+    kp_grad: Vec<DVec3>,
+    self_grad: Vec<Vec3>,
+    contact_valid: Vec<(u32, f32, Vec3)>,
     pub evaluations: usize,
 }
 
@@ -416,7 +425,9 @@ impl ProxBody {
         )?;
         let (rot, trans) = obs.camera.camera_from_world();
         let body25 = self.body25.apply(&ws.keypoints);
-        let mut kp_grad = vec![DVec3::ZERO; ws.keypoints.len()];
+        let mut kp_grad = std::mem::take(&mut ws.kp_grad);
+        kp_grad.clear();
+        kp_grad.resize(ws.keypoints.len(), DVec3::ZERO);
         let dw2 = w.data * w.data;
         for (j, p) in body25.iter().enumerate() {
             let [u_obs, v_obs, conf] = obs.keypoints.points[j];
@@ -470,6 +481,7 @@ impl ProxBody {
                 }
             }
         }
+        ws.kp_grad = kp_grad;
         if w.camera_init {
             // Depth of the translation in the camera frame, anchored.
             let z = (rot * DVec3::new(x[0], x[1], x[2]) + trans).z;
@@ -497,7 +509,7 @@ impl ProxBody {
             }
             let bw2 = w.bending * w.bending;
             if bw2 > 0.0 {
-                let mut g = vec![0.0; 3 * JOINT_COUNT];
+                let mut g = [0.0; 3 * JOINT_COUNT];
                 e.bending = bw2
                     * self
                         .bending
@@ -579,15 +591,21 @@ impl ProxBody {
                 }
             }
             if w.contact > 0.0 {
-                e.contact += self.contact_term(w.contact, sdf, verts, &mut ws.vgrad);
+                e.contact +=
+                    self.contact_term(w.contact, sdf, verts, &mut ws.contact_valid, &mut ws.vgrad);
             }
         }
         if w.self_penetration > 0.0 && !sets.self_pairs.is_empty() {
-            let mut g = vec![Vec3::ZERO; verts.len()];
-            let val = self.self_contact.energy(verts, &sets.self_pairs, &mut g);
+            // Unweighted gradients land on the pairs' corners only (all in `sets.vertices`),
+            // so the buffer is moved over and cleared there alone.
+            ws.self_grad.resize(verts.len(), Vec3::ZERO);
+            let val = self
+                .self_contact
+                .energy(verts, &sets.self_pairs, &mut ws.self_grad);
             e.self_penetration = w.self_penetration * val;
-            for (o, gi) in ws.vgrad.iter_mut().zip(&g) {
-                *o += *gi * w.self_penetration as f32;
+            for &v in &sets.vertices {
+                let g = std::mem::take(&mut ws.self_grad[v as usize]);
+                ws.vgrad[v as usize] += g * w.self_penetration as f32;
             }
         }
         if let Some(scan) = obs.scan
@@ -595,9 +613,9 @@ impl ProxBody {
             && !scan.is_empty()
             && !sets.visible.is_empty()
         {
-            let grid = ws.scan_grid.get_or_insert_with(|| {
-                let mut g = PointGrid::default();
-                g.rebuild(scan, 0.05);
+            let grid = ws.scan_tree.get_or_insert_with(|| {
+                let mut g = PointTree::default();
+                g.rebuild(scan);
                 g
             });
             if w.m2s > 0.0 {
@@ -621,9 +639,9 @@ impl ProxBody {
                 ws.body_points.clear();
                 ws.body_points
                     .extend(sets.visible.iter().map(|&v| verts[v as usize]));
-                ws.body_grid.rebuild(&ws.body_points, 0.05);
+                ws.body_tree.rebuild(&ws.body_points);
                 for q in scan {
-                    if let Some(i) = ws.body_grid.nearest(&ws.body_points, *q) {
+                    if let Some(i) = ws.body_tree.nearest(&ws.body_points, *q) {
                         let v = sets.visible[i as usize] as usize;
                         let diff = (verts[v] - *q).as_dvec3();
                         let d = diff.length();
@@ -643,9 +661,16 @@ impl ProxBody {
     /// parallel or anti-parallel to the scene's within 45°. Distances and scene normals come
     /// from the SDF (|sdf| and its gradient) instead of the nearest scene vertex: the same
     /// surface, an O(1) query, and a gradient that is exact for the interpolated field.
-    fn contact_term(&self, weight: f64, sdf: &SdfGrid, verts: &[Vec3], vgrad: &mut [Vec3]) -> f64 {
+    fn contact_term(
+        &self,
+        weight: f64,
+        sdf: &SdfGrid,
+        verts: &[Vec3],
+        valid: &mut Vec<(u32, f32, Vec3)>,
+        vgrad: &mut [Vec3],
+    ) -> f64 {
         let sin_max = CONTACT_ANGLE_DEG.to_radians().sin() as f32;
-        let mut valid: Vec<(u32, f32, Vec3)> = Vec::new();
+        valid.clear();
         for (i, &v) in self.contact_vertices.iter().enumerate() {
             let p = verts[v as usize];
             let (d, g) = sdf.distance_and_gradient(p);
@@ -669,7 +694,7 @@ impl ProxBody {
         }
         let scale = weight / valid.len() as f64;
         let mut e = 0.0;
-        for (v, d, g) in valid {
+        for &(v, d, g) in valid.iter() {
             let (val, dd) = gmof_unscaled(d.abs() as f64, RHO_CONTACT_M);
             e += scale * val;
             vgrad[v as usize] += g * (scale * dd * d.signum() as f64) as f32;

@@ -7,7 +7,6 @@ use crate::energy::{ActiveSets, Energies, Observation, ProxBody, TermWeights, Wo
 use crate::error::{FitError, Result};
 use crate::lbfgs::{Lbfgs, LbfgsConfig};
 use glam::{DVec3, Quat};
-use hsi_core::body::shape_column;
 use serde::Serialize;
 use std::time::Instant;
 
@@ -346,13 +345,7 @@ fn run_selection(
 /// over their mean length in the image.
 fn torso_depth(body: &ProxBody, obs: &Observation) -> Option<f64> {
     let kp = &obs.keypoints.points;
-    let mut shape = hsi_core::body::BodyShape::default();
-    body.model.shape(&[], &mut shape).ok()?;
-    let mut out = hsi_core::body::BodyOutput::default();
-    body.model
-        .pose(&shape, &hsi_core::body::BodyPose::default(), &mut out)
-        .ok()?;
-    let b25 = body.body25.apply(&out.keypoints);
+    let b25 = &body.rest_body25;
     let (mut l3, mut l2, mut n) = (0.0, 0.0, 0);
     for (a, b) in [(5usize, 12usize), (2, 9)] {
         if kp[a][2] > 0.0 && kp[b][2] > 0.0 {
@@ -457,7 +450,6 @@ fn run_schedule(
         });
     }
     let (betas, pose) = body.unpack(&x);
-    debug_assert_eq!(betas.len(), n - shape_column(0));
     Ok(FitResult {
         config,
         betas,

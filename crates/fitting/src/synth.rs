@@ -508,56 +508,9 @@ fn render_depth(
     rng: &mut ChaCha8Rng,
 ) -> (DepthImage, Vec<bool>) {
     let s = DEPTH_SCALE;
-    let (w, h) = (
-        (camera.width as f64 * s) as usize,
-        (camera.height as f64 * s) as usize,
-    );
-    let (rot, trans) = camera.camera_from_world();
-    let proj: Vec<glam::DVec3> = verts
-        .iter()
-        .map(|v| {
-            let c = rot * v.as_dvec3() + trans;
-            glam::DVec3::new(
-                (camera.fx * c.x / c.z + camera.cx) * s,
-                (camera.fy * c.y / c.z + camera.cy) * s,
-                c.z,
-            )
-        })
-        .collect();
-    let mut zbuf = vec![f64::INFINITY; w * h];
-    for f in faces {
-        let [a, b, c] = f.map(|i| proj[i as usize]);
-        if a.z <= 0.05 || b.z <= 0.05 || c.z <= 0.05 {
-            continue;
-        }
-        let area = (b.x - a.x) * (c.y - a.y) - (c.x - a.x) * (b.y - a.y);
-        if area.abs() < 1e-12 {
-            continue;
-        }
-        let x0 = a.x.min(b.x).min(c.x).floor().max(0.0) as usize;
-        let y0 = a.y.min(b.y).min(c.y).floor().max(0.0) as usize;
-        let x1 = (a.x.max(b.x).max(c.x).ceil() as isize).min(w as isize - 1);
-        let y1 = (a.y.max(b.y).max(c.y).ceil() as isize).min(h as isize - 1);
-        if x1 < 0 || y1 < 0 {
-            continue;
-        }
-        for y in y0..=y1 as usize {
-            for x in x0..=x1 as usize {
-                let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
-                let w0 = ((b.x - px) * (c.y - py) - (c.x - px) * (b.y - py)) / area;
-                let w1 = ((c.x - px) * (a.y - py) - (a.x - px) * (c.y - py)) / area;
-                let w2 = 1.0 - w0 - w1;
-                if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
-                    continue;
-                }
-                let z = w0 * a.z + w1 * b.z + w2 * c.z;
-                let cell = &mut zbuf[y * w + x];
-                if z < *cell {
-                    *cell = z;
-                }
-            }
-        }
-    }
+    let zb = crate::depth::ZBuffer::render(camera, verts, faces, s);
+    let (w, h, zbuf) = (zb.width, zb.height, zb.depth);
+    let (rot, _) = camera.camera_from_world();
     let eye = camera.position().as_vec3();
     let mut depth_mm = vec![0u16; w * h];
     let mut mask = vec![false; w * h];

@@ -1,8 +1,8 @@
 //! Every term's gradient against central differences of the energy itself.
 #![allow(clippy::unwrap_used)]
 
-use hsi_core::body::{BodyModel, BodyOutput, BodyPose, BodyShape};
-use hsi_core::glam::{Mat4, Vec3};
+use hsi_core::body::{BodyModel, BodyOutput, BodyShape};
+use hsi_core::glam::Vec3;
 use hsi_core::procedural::{FurnitureKind, FurnitureSpec};
 use hsi_core::{Scene, Transform};
 use hsi_fitting::camera::Camera;
@@ -86,8 +86,6 @@ fn observation_parts(b: &ProxBody, x: &[f64]) -> (Keypoints2d, Camera, Vec<Vec3>
         .filter(|v| v.z > 0.0)
         .map(|v| *v + Vec3::new(0.004, -0.002, 0.01))
         .collect();
-    let _ = BodyPose::default();
-    let _ = Mat4::IDENTITY;
     (kp, cam, scan)
 }
 
