@@ -25,10 +25,10 @@ fn targets(rng: &mut impl Rng, off: &[f32; DOF_COUNT], sc: &[f32; DOF_COUNT]) ->
 }
 
 /// Physics steps per second of our impulse-joint humanoid, over `steps` steps.
-fn impulse(steps: usize) -> f64 {
+fn impulse(steps: usize, config: SimConfig) -> f64 {
     let spec = HumanoidSpec::amp();
     let (off, sc) = spec.action_offset_scale();
-    let mut sim = HumanoidSim::new(spec, SimConfig::default());
+    let mut sim = HumanoidSim::new(spec, config);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     let t0 = Instant::now();
     for i in 0..steps {
@@ -136,18 +136,28 @@ fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     let steps = if quick { 1200 } else { 12_000 };
     let reps = if quick { 1 } else { 3 };
-    let imp = best(|| impulse(steps), reps);
+    let imp = best(|| impulse(steps, SimConfig::default()), reps);
+    let one_pgs = SimConfig {
+        internal_iterations: 1,
+        ..SimConfig::default()
+    };
+    let imp1 = best(|| impulse(steps, one_pgs), reps);
     let mb = best(|| multibody(steps / 10), reps);
     let sit = best(|| env_control(TaskKind::Sit, 16, steps / 40), reps);
     let carry = best(|| env_control(TaskKind::Carry, 16, steps / 40), reps);
     println!(
         "humanoid physics steps per second, one core, 120 Hz, 4 solver iterations, random PD targets"
     );
+    let internal = SimConfig::default().internal_iterations;
     println!("| variant | steps/s | ratio |");
     println!("|---|---|---|");
     println!(
-        "| impulse joints + motors (hsi) | {imp:.0} | {:.1}x |",
+        "| impulse joints + motors (hsi, {internal} PGS iterations per substep) | {imp:.0} | {:.1}x |",
         imp / mb
+    );
+    println!(
+        "| impulse joints + motors, 1 PGS iteration (rapier's default; feet chatter) | {imp1:.0} | {:.1}x |",
+        imp1 / mb
     );
     println!("| multibody joints + motors (baseline) | {mb:.0} | 1.0x |");
     println!(
@@ -162,7 +172,8 @@ fn main() {
         4.0 * carry
     );
     let json = serde_json::json!({
-        "impulse_steps_per_s": imp, "multibody_steps_per_s": mb, "ratio": imp / mb,
+        "impulse_steps_per_s": imp, "impulse_one_pgs_iteration_steps_per_s": imp1,
+        "multibody_steps_per_s": mb, "ratio": imp / mb,
         "env_sit_control_steps_per_s": sit, "env_carry_control_steps_per_s": carry,
     });
     let out =

@@ -26,8 +26,12 @@ pub const ASSIST_MAX_TORQUE: f32 = 400.0;
 /// Simulation settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimConfig {
-    /// Solver iterations per physics step (rapier's default is 4).
+    /// Solver iterations (substeps) per physics step (rapier's default is 4).
     pub solver_iterations: usize,
+    /// PGS iterations inside each solver iteration (rapier's default is 1). With 1, a body
+    /// standing under PD chatters on its feet: they hop 2.4 cm and turn 35 degrees within a
+    /// second; with 2 they stay within 1.4 mm (`tests/sim.rs`).
+    pub internal_iterations: usize,
     /// Friction of every contact (MJCF: 1.0).
     pub friction: f32,
     /// Downward gravity, m/s^2 (tests switch it off).
@@ -38,6 +42,7 @@ impl Default for SimConfig {
     fn default() -> Self {
         SimConfig {
             solver_iterations: 4,
+            internal_iterations: 2,
             friction: 1.0,
             gravity_m_s2: 9.81,
         }
@@ -158,6 +163,8 @@ impl HumanoidSim {
         world.integration_parameters.dt = PHYSICS_DT_S;
         world.gravity = Vec3::new(0.0, -config.gravity_m_s2, 0.0);
         world.integration_parameters.num_solver_iterations = config.solver_iterations.max(1);
+        world.integration_parameters.num_internal_pgs_iterations =
+            config.internal_iterations.max(1);
         world.insert_collider(
             // The floor: a thick slab with its top at y = 0.
             ColliderBuilder::cuboid(200.0, 1.0, 200.0)
