@@ -51,6 +51,10 @@ pub struct InterphysArgs {
     /// folder of OBJ/glTF furniture (sit and lie; anchors estimated when missing).
     #[arg(long, default_value = "heldout")]
     pub objects: String,
+    /// Range of the object's distance from the character's start, metres, as `LO,HI` (the
+    /// dissertation's 1-10 m by default; a nearer range is a diagnostic, not Table 6.1).
+    #[arg(long, default_value = "1,10", value_parser = parse_range)]
+    pub distance: (f32, f32),
     /// The furniture folder's files are in centimetres.
     #[arg(long)]
     pub scale_cm: bool,
@@ -69,6 +73,14 @@ pub struct InterphysArgs {
     pub json: bool,
 }
 
+fn parse_range(s: &str) -> std::result::Result<(f32, f32), String> {
+    let bad = || format!("`{s}`: expected LO,HI in metres, e.g. 1,10");
+    let (lo, hi) = s.split_once(',').ok_or_else(bad)?;
+    let lo: f32 = lo.trim().parse().map_err(|_| bad())?;
+    let hi: f32 = hi.trim().parse().map_err(|_| bad())?;
+    Ok((lo, hi))
+}
+
 fn user_objects(dir: &Path, scale_cm: bool) -> Result<Vec<ObjectAsset>> {
     let objects = crate::eval_cmd::furniture_with_anchors(dir, scale_cm)?;
     Ok(objects.iter().map(ObjectAsset::from_scene_object).collect())
@@ -81,6 +93,7 @@ pub fn run(a: InterphysArgs) -> Result<ExitCode> {
     }
     let mut config = EnvConfig::new(task, a.seed);
     config.perturb = a.perturb;
+    config.distance_m = a.distance;
     config.objects = if a.objects == "heldout" {
         ObjectSource::Procedural { held_out: true }
     } else {
@@ -128,11 +141,9 @@ pub fn run(a: InterphysArgs) -> Result<ExitCode> {
     .map_err(|e| anyhow::anyhow!("{e}"))?;
     bar.finish_and_clear();
     if let Some(p) = &a.output {
-        let tmp = p.with_extension("json.part");
         let body = serde_json::json!({ "report": &report, "trials": trials });
-        std::fs::write(&tmp, serde_json::to_vec_pretty(&body)?)
-            .with_context(|| format!("{}", tmp.display()))?;
-        std::fs::rename(&tmp, p).with_context(|| format!("{}", p.display()))?;
+        hsi_core::io::write_atomic(p, &serde_json::to_vec_pretty(&body)?)
+            .with_context(|| format!("{}", p.display()))?;
     }
     if a.json {
         let mut v = serde_json::to_value(&report)?;
@@ -147,19 +158,22 @@ pub fn run(a: InterphysArgs) -> Result<ExitCode> {
                 .unwrap_or_else(|| "n/a".into())
         };
         println!(
-            "interphys {}{}: {} trials, seed {}, objects {}, policy {policy_name}",
+            "interphys {}{}: {} trials, seed {}, objects {} at {}-{} m, policy {policy_name}",
             report.task,
             if report.perturb { " (perturbed)" } else { "" },
             report.trials,
             report.seed,
-            report.objects
+            report.objects,
+            report.distance_m.0,
+            report.distance_m.1
         );
         println!(
-            "success {:.1} %, execution time {}, precision {}, falls {:.1} %, mean final distance {:.1} cm ({:.0} s)",
+            "success {:.1} %, execution time {}, precision {}, falls {:.1} % (up {:.2} s on average), mean final distance {:.1} cm ({:.0} s)",
             100.0 * report.success_rate,
             opt(report.execution_time_s, "s"),
             opt(report.precision_cm, "cm"),
             100.0 * report.fall_rate,
+            report.mean_episode_s,
             report.final_distance_cm,
             report.wall_s
         );

@@ -865,6 +865,8 @@ fn eval_interphys_reports_the_table_keys() {
         "2",
         "--policy",
         "zero",
+        "--distance",
+        "1.5,2",
         "--json",
     ]);
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
@@ -874,14 +876,20 @@ fn eval_interphys_reports_the_table_keys() {
         "precision_cm",
         "trials",
         "seed",
+        "mean_episode_s",
     ] {
         assert!(v.get(key).is_some(), "missing {key}: {v}");
     }
     assert_eq!(v["trials"], 3);
     assert_eq!(v["seed"], 2);
     assert_eq!(v["task"], "lie");
-    // The zero action kneels and falls at once: nothing succeeds.
+    // The zero action kneels and falls at once: nothing succeeds, and every trial ends
+    // before the 20 s limit.
     assert_eq!(v["success_rate"], 0.0);
+    assert_eq!(v["fall_rate"], 1.0);
+    let up = v["mean_episode_s"].as_f64().unwrap();
+    assert!(up > 0.0 && up < 20.0, "{up}");
+    assert_eq!(v["distance_m"], serde_json::json!([1.5, 2.0]));
 }
 
 #[test]
@@ -913,6 +921,21 @@ fn eval_interphys_rejects_bad_policies_and_objects() {
     ]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("carry"));
+    for (bad, says) in [("4,1", "distance_m"), ("1", "LO,HI"), ("a,b", "LO,HI")] {
+        let out = hsi(&[
+            "eval",
+            "interphys",
+            "--trials",
+            "2",
+            "--policy",
+            "zero",
+            "--distance",
+            bad,
+        ]);
+        assert!(!out.status.success(), "{bad}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(says), "{bad}: {err}");
+    }
 }
 
 #[test]

@@ -132,6 +132,9 @@ pub struct StepInfo {
     pub goal_distance_m: f32,
     /// The physics state was not finite (the episode was reset).
     pub exploded: bool,
+    /// Seconds into the episode at this step (before any reset): how long the character
+    /// stayed up when `done` is set by a fall.
+    pub episode_s: f32,
 }
 
 /// One environment.
@@ -417,7 +420,10 @@ impl Env {
         }
         self.step_index += 1;
         self.sim.read(&mut self.states);
-        let mut info = StepInfo::default();
+        let mut info = StepInfo {
+            episode_s: self.time_s(),
+            ..StepInfo::default()
+        };
         if !crate::state::is_finite(&self.states) {
             info.exploded = true;
             info.done = true;

@@ -23,6 +23,8 @@ pub struct Trial {
     pub execution_time_s: Option<f32>,
     pub final_distance_m: f32,
     pub fell: bool,
+    /// How long the trial ran: the time of the fall, or the time limit.
+    pub episode_s: f32,
 }
 
 /// The report (`hsi eval interphys --json` prints it).
@@ -33,6 +35,8 @@ pub struct EvalReport {
     pub seed: u64,
     pub perturb: bool,
     pub objects: String,
+    /// Range of the object's distance from the character's start, metres.
+    pub distance_m: (f32, f32),
     pub success_rate: f64,
     /// Mean time to the first success over successful trials, seconds.
     pub execution_time_s: Option<f64>,
@@ -41,6 +45,9 @@ pub struct EvalReport {
     /// Mean final goal distance over all trials, centimetres.
     pub final_distance_cm: f64,
     pub fall_rate: f64,
+    /// Mean trial length, seconds: how long the character stays up (the time limit when it
+    /// never falls).
+    pub mean_episode_s: f64,
     pub control_steps: u64,
     pub wall_s: f64,
 }
@@ -80,6 +87,7 @@ pub fn evaluate(
                         execution_time_s: info.first_success_s,
                         final_distance_m: info.goal_distance_m,
                         fell: !info.truncated,
+                        episode_s: info.episode_s,
                     });
                 }
             }
@@ -104,6 +112,7 @@ pub fn evaluate(
             }
             crate::objects::ObjectSource::Assets(a) => format!("{} meshes", a.len()),
         },
+        distance_m: config.distance_m,
         success_rate: ok.len() as f64 / n,
         execution_time_s: mean(
             ok.iter()
@@ -121,6 +130,7 @@ pub fn evaluate(
             .sum::<f64>()
             / n,
         fall_rate: results.iter().filter(|t| t.fell).count() as f64 / n,
+        mean_episode_s: results.iter().map(|t| f64::from(t.episode_s)).sum::<f64>() / n,
         control_steps: steps,
         wall_s: t0.elapsed().as_secs_f64(),
     };

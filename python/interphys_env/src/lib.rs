@@ -29,7 +29,7 @@ struct VecEnv {
 #[pymethods]
 impl VecEnv {
     #[new]
-    #[pyo3(signature = (task, num_envs, seed=0, threads=0, perturb=false, held_out=false, rsi_probability=0.5, episode_s=None))]
+    #[pyo3(signature = (task, num_envs, seed=0, threads=0, perturb=false, held_out=false, rsi_probability=0.5, episode_s=None, distance_m=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         task: &str,
@@ -40,6 +40,7 @@ impl VecEnv {
         held_out: bool,
         rsi_probability: f32,
         episode_s: Option<f32>,
+        distance_m: Option<(f32, f32)>,
     ) -> PyResult<VecEnv> {
         let kind = TaskKind::parse(task).ok_or_else(|| {
             err(format!(
@@ -52,6 +53,9 @@ impl VecEnv {
         c.objects = hsi_physics_policy::objects::ObjectSource::Procedural { held_out };
         if let Some(s) = episode_s {
             c.episode_s = s;
+        }
+        if let Some(d) = distance_m {
+            c.distance_m = d;
         }
         let reference = Arc::new(ReferenceMotion::shipped().map_err(err)?);
         let inner = hsi_physics_policy::VecEnv::new(&c, num_envs, threads, reference.clone())
