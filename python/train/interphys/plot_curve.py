@@ -23,23 +23,42 @@ def col(rows, k):
     return out
 
 
+def smooth(v, n):
+    if n <= 1:
+        return v
+    out = []
+    for i in range(len(v)):
+        w = [x for x in v[max(0, i - n + 1) : i + 1] if x == x]
+        out.append(sum(w) / len(w) if w else float("nan"))
+    return out
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--log", required=True, nargs="+", help="one or more log.csv files (labels: --label)")
     p.add_argument("--label", nargs="*", default=None)
     p.add_argument("--out", required=True)
+    p.add_argument("--smooth", type=int, default=1, help="moving average over this many iterations")
+    p.add_argument("--heldout", help="CSV of held-out evaluations (samples, mean_episode_s, success_rate),"
+                   " drawn as markers on the episode-length and success panels")
     a = p.parse_args()
     fig, ax = plt.subplots(1, 4, figsize=(16, 3.6))
     for i, path in enumerate(a.log):
         rows = list(csv.DictReader(open(path)))
         x = [v / 1e6 for v in col(rows, "samples")]
         label = a.label[i] if a.label and i < len(a.label) else path
-        ax[0].plot(x, col(rows, "task_reward"), label=label, lw=0.8)
-        ax[1].plot(x, col(rows, "style_reward"), lw=0.8)
-        ax[2].plot(x, col(rows, "mean_episode_s"), lw=0.8)
-        ax[3].plot(x, [100 * v for v in col(rows, "success_rate")], lw=0.8)
-        if "assist" in rows[0]:
+        n = a.smooth
+        ax[0].plot(x, smooth(col(rows, "task_reward"), n), label=label, lw=0.8)
+        ax[1].plot(x, smooth(col(rows, "style_reward"), n), lw=0.8)
+        ax[2].plot(x, smooth(col(rows, "mean_episode_s"), n), lw=0.8)
+        ax[3].plot(x, smooth([100 * v for v in col(rows, "success_rate")], n), lw=0.8)
+        if "assist" in rows[0] and any(v > 0 for v in col(rows, "assist")):
             ax[2].plot(x, [10 * v for v in col(rows, "assist")], "k--", lw=0.6, label="assist x 10")
+    if a.heldout:
+        rows = list(csv.DictReader(open(a.heldout)))
+        x = [v / 1e6 for v in col(rows, "samples")]
+        ax[2].plot(x, col(rows, "mean_episode_s"), "ko", ms=3, label="held-out eval (20 s limit)")
+        ax[3].plot(x, [100 * v for v in col(rows, "success_rate")], "ko", ms=3)
     for a_, t in zip(ax, ["task reward per step", "style reward per step", "episode length (s)", "success (% of episodes)"]):
         a_.set_title(t)
         a_.set_xlabel("samples (millions)")

@@ -50,9 +50,14 @@ def parse():
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--minutes", type=float, default=30.0, help="wall-clock budget of this sitting")
     p.add_argument("--max-samples", type=float, default=1e12)
-    p.add_argument("--assist", type=float, default=1.0, help="initial helper strength (0: none)")
+    p.add_argument("--assist", type=float, default=0.0,
+                   help="initial helper strength (0: none; the shipped sit policy used none: a"
+                        " policy trained with the helper fell once it faded, see crates/physics-policy)")
     p.add_argument("--assist-fade", default="2e6,1e7",
                    help="samples where the helper starts fading and where it reaches zero")
+    p.add_argument("--alive-bonus", type=float, default=0.0,
+                   help="reward per control step that does not end in a fall (a shaping term)")
+    p.add_argument("--distance", default="1,10", help="object distance range LO,HI in metres")
     p.add_argument("--resume", action="store_true")
     p.add_argument("--checkpoint-every", type=int, default=20)
     return p.parse_args()
@@ -81,7 +86,8 @@ def main():
     torch.set_num_threads(a.torch_threads)
     torch.manual_seed(a.seed)
     os.makedirs(a.out, exist_ok=True)
-    env = hsi_interphys.VecEnv(a.task, a.envs, seed=a.seed, threads=a.threads)
+    dist = tuple(float(x) for x in a.distance.split(","))
+    env = hsi_interphys.VecEnv(a.task, a.envs, seed=a.seed, threads=a.threads, distance_m=dist)
     hidden = tuple(int(x) for x in a.hidden.split(","))
     actor = Actor(env.obs_dim, env.action_dim, hidden, a.log_std)
     critic = Critic(env.obs_dim, hidden)
@@ -161,7 +167,8 @@ def main():
             disc.norm.update(torch.cat([flat_amp, demo]))
             logits = disc(flat_amp)
             style = -torch.log(torch.clamp(1 - torch.sigmoid(logits), min=1e-4)).reshape(T, N)
-            reward = a.w_task * b_rew + a.w_style * style
+            fell = (b_done & ~b_trunc).float()
+            reward = a.w_task * b_rew + a.w_style * style + a.alive_bonus * (1.0 - fell)
             normed = actor.norm(b_obs.reshape(-1, env.obs_dim))
             val = critic(normed).reshape(T, N)
             next_val = critic(actor.norm(obs))
