@@ -104,6 +104,21 @@ impl VecEnv {
         }
     }
 
+    /// Sets the range of object (or carry target) distances that later resets draw from: a
+    /// curriculum widens it while training. Episodes under way keep their object.
+    pub fn set_distance(&mut self, distance_m: (f32, f32)) -> Result<()> {
+        let mut c = match self.envs.first() {
+            Some(e) => e.config.clone(),
+            None => return Ok(()),
+        };
+        c.distance_m = distance_m;
+        c.validate()?;
+        for e in &mut self.envs {
+            e.config.distance_m = distance_m;
+        }
+        Ok(())
+    }
+
     /// Resets every environment.
     pub fn reset(&mut self) {
         self.envs.iter_mut().for_each(Env::reset);

@@ -178,3 +178,33 @@ fn furniture_goals_sit_on_the_object() {
         }
     }
 }
+
+#[test]
+fn set_distance_moves_later_objects_into_the_new_range() {
+    let r = shipped();
+    let mut v = VecEnv::new(&EnvConfig::new(TaskKind::Sit, 3), 16, 1, r).unwrap();
+    // Horizontal distances from the start to each placed mesh's origin, which may sit up to
+    // the object's extent from the drawn spot.
+    let range = |v: &VecEnv| {
+        v.envs()
+            .iter()
+            .map(|e| {
+                let root = e.states().position[0];
+                let (_, p) = e.furniture().expect("furniture placed");
+                Vec3::new(p.translation.x - root.x, 0.0, p.translation.z - root.z).length()
+            })
+            .fold((f32::INFINITY, 0.0f32), |(lo, hi), d| {
+                (lo.min(d), hi.max(d))
+            })
+    };
+    v.set_distance((6.0, 8.0)).unwrap();
+    v.reset();
+    let (lo, hi) = range(&v);
+    assert!(lo > 4.5 && hi < 10.0, "{lo} {hi}");
+    v.set_distance((1.0, 1.5)).unwrap();
+    v.reset();
+    let (lo, hi) = range(&v);
+    assert!(lo > 0.5 && hi < 3.0, "{lo} {hi}");
+    let e = v.set_distance((2.0, f32::NAN)).unwrap_err().to_string();
+    assert!(e.contains("distance_m"), "{e}");
+}

@@ -91,6 +91,11 @@ impl VecEnv {
         self.inner.set_assist(assist);
     }
 
+    /// Sets the object distance range `(lo, hi)` in metres for later resets (a curriculum).
+    fn set_distance(&mut self, distance_m: (f32, f32)) -> PyResult<()> {
+        self.inner.set_distance(distance_m).map_err(err)
+    }
+
     /// Resets every environment; returns the observations `(n, obs_dim)`.
     fn reset<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
         py.detach(|| self.inner.reset());

@@ -8,6 +8,10 @@ sees transitions of the 114-D character + object features; its real samples come
 reference clips (`demo_transitions`), with a gradient penalty on them. Checkpoints hold the
 networks, optimisers, normalisers and counters: `--resume` continues exactly, with the
 learning rates as configured (not as saved). `log.csv` is the learning curve.
+
+Curriculum (`--widen-at`): training starts with objects `--distance` away and pushes the far end
+out whenever enough recent episodes succeed; the range reached is saved in the checkpoint and a
+resumed curriculum continues from it.
 """
 
 import argparse
@@ -58,6 +62,15 @@ def parse():
     p.add_argument("--alive-bonus", type=float, default=0.0,
                    help="reward per control step that does not end in a fall (a shaping term)")
     p.add_argument("--distance", default="1,10", help="object distance range LO,HI in metres")
+    p.add_argument("--widen-at", type=float, default=0.0,
+                   help="curriculum: once this share of the last --widen-window training episodes"
+                        " succeed, HI grows by --widen-by up to --distance-max (0: fixed range)")
+    p.add_argument("--widen-window", type=int, default=300)
+    p.add_argument("--widen-by", type=float, default=1.0)
+    p.add_argument("--distance-max", type=float, default=10.0)
+    p.add_argument("--keep-every", type=int, default=0,
+                   help="also keep a copy of every Nth iteration's checkpoint as snap_<samples>.pt"
+                        " (for eval_curve.py; 0: none)")
     p.add_argument("--resume", action="store_true")
     p.add_argument("--checkpoint-every", type=int, default=20)
     return p.parse_args()
@@ -110,16 +123,15 @@ def main():
         for g in dopt.param_groups:
             g["lr"] = a.disc_lr
         print(f"resumed at iteration {state['iteration']}, {state['samples']:.0f} samples")
+        if a.widen_at > 0 and "distance" in state:
+            dist = tuple(state["distance"])
+    state["distance"] = list(dist)
+    env.set_distance(dist)
     with open(os.path.join(a.out, "config.json"), "w") as f:
         json.dump(vars(a), f, indent=1)
-    log_path = os.path.join(a.out, "log.csv")
-    new_log = not (a.resume and os.path.exists(log_path))
-    log = open(log_path, "w" if new_log else "a", newline="")
+    log = open_log(os.path.join(a.out, "log.csv"), a.resume)
     w = csv.writer(log)
-    if new_log:
-        w.writerow(["iteration", "samples", "seconds", "env_steps_per_s", "learner_samples_per_s",
-                    "task_reward", "style_reward", "episodes", "success_rate", "mean_episode_s",
-                    "disc_real", "disc_fake", "assist"])
+    recent = []  # 1/0 per finished training episode, for the curriculum
     std = torch.exp(actor.log_std)
     obs = torch.from_numpy(env.reset())
     ep_len = np.zeros(a.envs)
@@ -157,7 +169,9 @@ def main():
                 ep_len += 1
                 for i in np.nonzero(d)[0]:
                     episodes += 1
-                    successes += int(not np.isnan(info["first_success_s"][i]))
+                    ok = not np.isnan(info["first_success_s"][i])
+                    successes += int(ok)
+                    recent.append(int(ok))
                     ep_seconds.append(ep_len[i] / 30.0)
                     ep_len[i] = 0
                 obs = torch.from_numpy(o2)
@@ -224,15 +238,54 @@ def main():
                round(T * N / max(env_time, 1e-9), 1), round(T * N * a.epochs / max(learn_time, 1e-9), 1),
                round(b_rew.mean().item(), 4), round(style.mean().item(), 4), episodes,
                round(successes / episodes, 4) if episodes else "", round(float(np.mean(ep_seconds)), 2) if ep_seconds else "",
-               round(float(np.mean(d_real_acc)), 3), round(float(np.mean(d_fake_acc)), 3), round(assist, 3)]
+               round(float(np.mean(d_real_acc)), 3), round(float(np.mean(d_fake_acc)), 3), round(assist, 3),
+               state["distance"][1]]
         w.writerow(row)
         log.flush()
+        recent = recent[-a.widen_window:]
+        if (a.widen_at > 0 and len(recent) >= a.widen_window and np.mean(recent) >= a.widen_at
+                and state["distance"][1] < a.distance_max):
+            state["distance"][1] = min(a.distance_max, state["distance"][1] + a.widen_by)
+            env.set_distance(tuple(state["distance"]))
+            print(f"curriculum: {np.mean(recent):.0%} of the last {len(recent)} episodes succeeded;"
+                  f" objects now {state['distance'][0]}-{state['distance'][1]} m away", flush=True)
+            recent = []
         if state["iteration"] % 5 == 0:
             print(" ".join(str(x) for x in row), flush=True)
         if state["iteration"] % a.checkpoint_every == 0:
             save(ckpt_path, actor, critic, disc, opt, dopt, state)
+        if a.keep_every and state["iteration"] % a.keep_every == 0:
+            save(os.path.join(a.out, f"snap_{state['samples']}.pt"), actor, critic, disc, opt, dopt, state)
     save(ckpt_path, actor, critic, disc, opt, dopt, state)
     print(f"stopped at iteration {state['iteration']}, {state['samples']} samples, {state['seconds']:.0f} s")
+
+
+LOG_HEADER = ["iteration", "samples", "seconds", "env_steps_per_s", "learner_samples_per_s",
+              "task_reward", "style_reward", "episodes", "success_rate", "mean_episode_s",
+              "disc_real", "disc_fake", "assist", "distance_hi"]
+
+
+def open_log(path, resume):
+    """The learning curve, appended to on resume. A log written before a column was added gets
+    the new header (the old rows leave it empty), rewritten through a temporary file."""
+    if resume and os.path.exists(path):
+        with open(path, newline="") as f:
+            rows = list(csv.reader(f))
+        if rows and rows[0] != LOG_HEADER:
+            old = rows[0]
+            if old != LOG_HEADER[: len(old)]:
+                raise SystemExit(f"{path}: unexpected header {old}; expected a prefix of {LOG_HEADER}")
+            tmp = path + ".tmp"
+            with open(tmp, "w", newline="") as f:
+                cw = csv.writer(f)
+                cw.writerow(LOG_HEADER)
+                for r in rows[1:]:
+                    cw.writerow(r + [""] * (len(LOG_HEADER) - len(r)))
+            os.replace(tmp, path)
+        return open(path, "a", newline="")
+    log = open(path, "w", newline="")
+    csv.writer(log).writerow(LOG_HEADER)
+    return log
 
 
 def save(path, actor, critic, disc, opt, dopt, state):
