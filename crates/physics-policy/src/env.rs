@@ -33,6 +33,11 @@ pub struct EnvConfig {
     pub episode_s: f32,
     /// Probability of starting from a reference state (else the rest pose, standing).
     pub rsi_probability: f32,
+    /// Probability of starting on the object instead, from a frame of the task's interaction
+    /// clips (sitting down, seated, lying) placed on the goal: a training aid that lets the
+    /// policy meet the end of the task before it can walk there (0 when evaluating; no effect
+    /// for carry). Drawn after [`EnvConfig::rsi_probability`]'s start is set aside.
+    pub interaction_start_probability: f32,
     /// Object distance from the character's start, metres.
     pub distance_m: (f32, f32),
     /// Uniform furniture scale.
@@ -60,6 +65,7 @@ impl EnvConfig {
             seed,
             episode_s: task.episode_s(),
             rsi_probability: 0.5,
+            interaction_start_probability: 0.0,
             distance_m: (1.0, 10.0),
             scale: (0.8, 1.2),
             box_scale: (0.5, 1.5),
@@ -89,6 +95,12 @@ impl EnvConfig {
             return Err(PolicyError::Config(format!(
                 "episode_s {} must be positive",
                 self.episode_s
+            )));
+        }
+        if !(0.0..=1.0).contains(&self.interaction_start_probability) {
+            return Err(PolicyError::Config(format!(
+                "interaction_start_probability {} must lie in [0, 1]",
+                self.interaction_start_probability
             )));
         }
         if !(0.0..=1.0).contains(&self.rsi_probability) {
@@ -135,6 +147,9 @@ pub struct StepInfo {
     /// Seconds into the episode at this step (before any reset): how long the character
     /// stayed up when `done` is set by a fall.
     pub episode_s: f32,
+    /// This episode started on the object ([`EnvConfig::interaction_start_probability`]):
+    /// its success says little about reaching the object.
+    pub interaction_start: bool,
 }
 
 /// One environment.
@@ -142,6 +157,11 @@ pub struct Env {
     pub config: EnvConfig,
     sim: HumanoidSim,
     reference: Arc<ReferenceMotion>,
+    /// The task's interaction clips, for starts on the object.
+    interaction: Arc<ReferenceMotion>,
+    interaction_start: bool,
+    /// The goal's anchor in the world (furniture tasks).
+    anchor: Option<Anchor>,
     offset: [f32; DOF_COUNT],
     scale: [f32; DOF_COUNT],
     states: BodyStates,
@@ -166,6 +186,8 @@ impl Env {
         let spec = HumanoidSpec::amp();
         let (offset, scale) = spec.action_offset_scale();
         let sim = HumanoidSim::new(spec, config.sim);
+        let interaction =
+            Arc::new(reference.only(crate::reference::interaction_clips(config.task)));
         let reference = Arc::new(reference.only(&crate::reference::START_CLIPS));
         let max_steps = (config.episode_s * crate::CONTROL_HZ as f32)
             .round()
@@ -175,6 +197,9 @@ impl Env {
             config,
             sim,
             reference,
+            interaction,
+            interaction_start: false,
+            anchor: None,
             offset,
             scale,
             states: BodyStates::default(),
@@ -212,6 +237,11 @@ impl Env {
     }
 
     /// The furniture of this episode and where it stands (sit and lie).
+    /// This episode started on the object (see [`EnvConfig::interaction_start_probability`]).
+    pub fn started_on_object(&self) -> bool {
+        self.interaction_start
+    }
+
     pub fn furniture(&self) -> Option<&(ObjectAsset, Placement)> {
         self.asset.as_ref()
     }
@@ -241,6 +271,8 @@ impl Env {
         self.sim.clear_furniture();
         self.sim.remove_box();
         self.asset = None;
+        self.anchor = None;
+        self.interaction_start = false;
         // The character: at the origin, random heading, rest pose or a reference state.
         let yaw = self
             .rng
@@ -263,6 +295,10 @@ impl Env {
             self.place_box();
         } else {
             self.place_furniture();
+            let p = self.config.interaction_start_probability;
+            if p > 0.0 && self.rng.random::<f32>() < p {
+                self.start_on_object();
+            }
         }
         // Perturbations.
         self.projectile_steps.clear();
@@ -278,6 +314,37 @@ impl Env {
                     .random_range(self.max_steps / 5..self.max_steps / 2 + 1),
             );
         }
+    }
+
+    /// Puts the character on the goal in a frame of an interaction clip.
+    fn start_on_object(&mut self) {
+        let (pelvis, direction) = match (self.goal, self.anchor) {
+            (
+                Goal::Furniture {
+                    pelvis, head: None, ..
+                },
+                Some(Anchor::Sit { facing, .. }),
+            ) => (pelvis, facing),
+            (
+                Goal::Furniture {
+                    pelvis,
+                    head: Some(h),
+                    ..
+                },
+                _,
+            ) => (pelvis, h - pelvis),
+            _ => return,
+        };
+        let Some(r) = self
+            .interaction
+            .sample_on_object(&mut self.rng, pelvis, direction)
+        else {
+            return;
+        };
+        self.sim.set_pose(&r.pose, Some((&r.prev, r.fps)));
+        self.sim.set_pd_targets(&self.targets);
+        self.sim.read(&mut self.states);
+        self.interaction_start = true;
     }
 
     fn random_spot(&mut self, avoid_radius: f32) -> Vec3 {
@@ -353,6 +420,7 @@ impl Env {
         let c = placement.apply(center);
         self.goal = task::goal_for_anchor(&world, c, size * placement.scale, placement.rotation);
         self.object = (c, placement.rotation);
+        self.anchor = Some(world);
         self.asset = Some((asset, placement));
     }
 
@@ -427,6 +495,7 @@ impl Env {
         if !crate::state::is_finite(&self.states) {
             info.exploded = true;
             info.done = true;
+            info.interaction_start = self.interaction_start;
             amp.fill(0.0);
             self.reset();
             self.observe(obs);
@@ -470,6 +539,7 @@ impl Env {
                 Vec3::new(b.position.x - target.x, 0.0, b.position.z - target.z).length() > 0.5;
             fell |= self.config.early_termination && self.box_lifted && bottom < 0.05 && far;
         }
+        info.interaction_start = self.interaction_start;
         let timeout = self.step_index >= self.max_steps;
         info.done = fell || timeout;
         info.truncated = timeout && !fell;

@@ -157,6 +157,80 @@ impl ReferenceMotion {
     }
 }
 
+/// Pelvis height below which a reference frame counts as seated or lying, metres.
+pub const SEATED_PELVIS_M: f32 = 0.65;
+
+impl ReferenceMotion {
+    /// A random frame (not the first) of a random clip, placed on an object: moved and turned
+    /// so the clip's last seated or lying frame (the key) would put the pelvis over `pelvis`
+    /// with the body facing `direction` (sit: the seat's facing; lie: pelvis to head,
+    /// horizontal). Where `pelvis` is higher than the key's, the clip is raised to it (fully at
+    /// the key, not at all while standing), so a start never sinks into the seat.
+    pub fn sample_on_object(
+        &self,
+        rng: &mut impl Rng,
+        pelvis: Vec3,
+        direction: Vec3,
+    ) -> Option<ReferenceState> {
+        if self.clips.is_empty() {
+            return None;
+        }
+        let c = &self.clips[rng.random_range(0..self.clips.len())];
+        let f = rng.random_range(1..c.poses.len());
+        let key = c
+            .poses
+            .iter()
+            .rev()
+            .find(|p| p.root_translation.y < SEATED_PELVIS_M)
+            .or(c.poses.last())?;
+        let key_dir = if c.name.starts_with("lie") {
+            let pos = PhysSkeleton::amp().positions(key);
+            pos[crate::humanoid::HEAD] - pos[0]
+        } else {
+            key.rotations[0] * Vec3::Z
+        };
+        let yaw_of = |d: Vec3| d.x.atan2(d.z);
+        let turn = Quat::from_rotation_y(yaw_of(direction) - yaw_of(key_dir));
+        let lift = (pelvis.y - key.root_translation.y).max(0.0);
+        let stand_y = c
+            .poses
+            .iter()
+            .map(|p| p.root_translation.y)
+            .fold(key.root_translation.y, f32::max);
+        let span = stand_y - key.root_translation.y;
+        let k = key.root_translation;
+        let at = |p: PhysPose| {
+            let mut q = p;
+            let share = if span < 0.05 {
+                1.0
+            } else {
+                ((stand_y - p.root_translation.y) / span).clamp(0.0, 1.0)
+            };
+            let rel = p.root_translation - Vec3::new(k.x, 0.0, k.z);
+            q.root_translation =
+                Vec3::new(pelvis.x, 0.0, pelvis.z) + turn * rel + Vec3::Y * (lift * share);
+            q.rotations[0] = (turn * p.rotations[0]).normalize();
+            q
+        };
+        Some(ReferenceState {
+            pose: at(c.poses[f]),
+            prev: at(c.poses[f - 1]),
+            fps: c.fps,
+        })
+    }
+}
+
+/// Clips a character may start from on the object (see [`ReferenceMotion::sample_on_object`]):
+/// sitting down and seated for sit, lying for lie, none for carry.
+pub fn interaction_clips(task: crate::task::TaskKind) -> &'static [&'static str] {
+    use crate::task::TaskKind::*;
+    match task {
+        Sit => &["sit_enter", "sit_idle", "sit_talk"],
+        Lie => &["lie"],
+        Carry | CarryWeights => &[],
+    }
+}
+
 /// `assets/motions/samp_source.json`.
 const SHIPPED_PACK: &str = include_str!("../../../assets/motions/samp_source.json");
 
@@ -205,7 +279,7 @@ pub fn kinematic_states(
 /// lying body, else somewhere 1-10 m away (returns centre and rotation).
 fn demo_object(clip: &ReferenceClip, frame: usize, rng: &mut impl Rng) -> (Vec3, Quat) {
     let sk = PhysSkeleton::amp();
-    let seated = |p: &PhysPose| p.root_translation.y < 0.65;
+    let seated = |p: &PhysPose| p.root_translation.y < SEATED_PELVIS_M;
     let key = if clip.name.starts_with("sit") || clip.name.starts_with("lie") {
         // The frame of the clip that is seated or lying (the last one for an entry).
         clip.poses

@@ -208,3 +208,58 @@ fn set_distance_moves_later_objects_into_the_new_range() {
     let e = v.set_distance((2.0, f32::NAN)).unwrap_err().to_string();
     assert!(e.contains("distance_m"), "{e}");
 }
+
+#[test]
+fn interaction_starts_put_the_character_on_the_goal() {
+    let r = shipped();
+    for task in [TaskKind::Sit, TaskKind::Lie] {
+        let mut near = 0;
+        for seed in 0..24 {
+            let mut c = EnvConfig::new(task, seed);
+            c.interaction_start_probability = 1.0;
+            let mut e = Env::new(c, r.clone()).unwrap();
+            assert!(e.started_on_object(), "{task:?} {seed}");
+            let hsi_physics_policy::task::Goal::Furniture { pelvis, head, .. } = *e.goal() else {
+                panic!("furniture goal")
+            };
+            let root = e.states().position[0];
+            let flat = Vec3::new(root.x - pelvis.x, 0.0, root.z - pelvis.z).length();
+            // Frames of sitting down start within a step or two of the seat.
+            assert!(flat < 0.9, "{task:?} {seed}: {flat}");
+            if hsi_physics_policy::task::goal_distance(e.goal(), e.states(), None)
+                < hsi_physics_policy::task::success_radius(task)
+            {
+                near += 1;
+                // Seated or lying on the surface, never sunk into it.
+                assert!(
+                    root.y > pelvis.y - 0.12,
+                    "{task:?} {seed}: {root} vs {pelvis}"
+                );
+            }
+            if let Some(h) = head {
+                // Lying along the bed: the head is at the head end.
+                let hd = hsi_physics_policy::state::head_center(e.states());
+                let to_head = Vec3::new(h.x - pelvis.x, 0.0, h.z - pelvis.z);
+                let body = Vec3::new(hd.x - root.x, 0.0, hd.z - root.z);
+                assert!(to_head.dot(body) > 0.0, "{task:?} {seed}");
+            }
+            let mut obs = vec![0.0; e.obs_dim()];
+            let mut amp = vec![0.0; 114];
+            for _ in 0..30 {
+                let i = e.step(&[0.0; DOF_COUNT], &mut obs, &mut amp).unwrap();
+                assert!(!i.exploded, "{task:?} {seed}");
+                if i.done {
+                    break;
+                }
+                assert!(i.interaction_start);
+            }
+        }
+        assert!(near >= 6, "{task:?}: only {near} of 24 starts at the goal");
+    }
+    // Off by default: evaluation never starts on the object.
+    let e = Env::new(EnvConfig::new(TaskKind::Sit, 0), r.clone()).unwrap();
+    assert!(!e.started_on_object());
+    let mut c = EnvConfig::new(TaskKind::Sit, 0);
+    c.interaction_start_probability = 1.5;
+    assert!(Env::new(c, r).is_err());
+}

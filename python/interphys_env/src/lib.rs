@@ -29,7 +29,7 @@ struct VecEnv {
 #[pymethods]
 impl VecEnv {
     #[new]
-    #[pyo3(signature = (task, num_envs, seed=0, threads=0, perturb=false, held_out=false, rsi_probability=0.5, episode_s=None, distance_m=None))]
+    #[pyo3(signature = (task, num_envs, seed=0, threads=0, perturb=false, held_out=false, rsi_probability=0.5, episode_s=None, distance_m=None, interaction_start=0.0))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         task: &str,
@@ -41,6 +41,7 @@ impl VecEnv {
         rsi_probability: f32,
         episode_s: Option<f32>,
         distance_m: Option<(f32, f32)>,
+        interaction_start: f32,
     ) -> PyResult<VecEnv> {
         let kind = TaskKind::parse(task).ok_or_else(|| {
             err(format!(
@@ -50,6 +51,7 @@ impl VecEnv {
         let mut c = EnvConfig::new(kind, seed);
         c.perturb = perturb;
         c.rsi_probability = rsi_probability;
+        c.interaction_start_probability = interaction_start;
         c.objects = hsi_physics_policy::objects::ObjectSource::Procedural { held_out };
         if let Some(s) = episode_s {
             c.episode_s = s;
@@ -140,7 +142,8 @@ impl VecEnv {
     }
 
     /// Per-environment step details: success (bool), first_success_s (nan if none),
-    /// goal_distance_m, exploded (bool).
+    /// goal_distance_m, exploded (bool), interaction_start (bool: the episode began on the
+    /// object).
     fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
         let d = pyo3::types::PyDict::new(py);
         let i = &self.inner.info;
@@ -164,6 +167,10 @@ impl VecEnv {
         d.set_item(
             "exploded",
             PyArray1::from_vec(py, i.iter().map(|x| x.exploded).collect()),
+        )?;
+        d.set_item(
+            "interaction_start",
+            PyArray1::from_vec(py, i.iter().map(|x| x.interaction_start).collect()),
         )?;
         Ok(d)
     }

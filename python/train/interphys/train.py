@@ -68,6 +68,10 @@ def parse():
     p.add_argument("--widen-window", type=int, default=300)
     p.add_argument("--widen-by", type=float, default=1.0)
     p.add_argument("--distance-max", type=float, default=10.0)
+    p.add_argument("--interaction-start", type=float, default=0.0,
+                   help="share of episodes that start on the object, in a frame of the task's"
+                        " interaction clips (sitting down, seated, lying); their successes are"
+                        " left out of success_rate and the curriculum")
     p.add_argument("--keep-every", type=int, default=0,
                    help="also keep a copy of every Nth iteration's checkpoint as snap_<samples>.pt"
                         " (for eval_curve.py; 0: none)")
@@ -100,7 +104,8 @@ def main():
     torch.manual_seed(a.seed)
     os.makedirs(a.out, exist_ok=True)
     dist = tuple(float(x) for x in a.distance.split(","))
-    env = hsi_interphys.VecEnv(a.task, a.envs, seed=a.seed, threads=a.threads, distance_m=dist)
+    env = hsi_interphys.VecEnv(a.task, a.envs, seed=a.seed, threads=a.threads, distance_m=dist,
+                               interaction_start=a.interaction_start)
     hidden = tuple(int(x) for x in a.hidden.split(","))
     actor = Actor(env.obs_dim, env.action_dim, hidden, a.log_std)
     critic = Critic(env.obs_dim, hidden)
@@ -168,12 +173,14 @@ def main():
                 b_amp[t] = torch.cat([obs[:, : env.amp_dim], torch.from_numpy(amp)], -1)
                 ep_len += 1
                 for i in np.nonzero(d)[0]:
+                    ep_seconds.append(ep_len[i] / 30.0)
+                    ep_len[i] = 0
+                    if info["interaction_start"][i]:
+                        continue
                     episodes += 1
                     ok = not np.isnan(info["first_success_s"][i])
                     successes += int(ok)
                     recent.append(int(ok))
-                    ep_seconds.append(ep_len[i] / 30.0)
-                    ep_len[i] = 0
                 obs = torch.from_numpy(o2)
             actor.norm.update(b_obs.reshape(-1, env.obs_dim))
             flat_amp = b_amp.reshape(-1, 2 * env.amp_dim)
