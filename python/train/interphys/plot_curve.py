@@ -39,8 +39,10 @@ def main():
     p.add_argument("--label", nargs="*", default=None)
     p.add_argument("--out", required=True)
     p.add_argument("--smooth", type=int, default=1, help="moving average over this many iterations")
-    p.add_argument("--heldout", help="CSV of held-out evaluations (samples, mean_episode_s, success_rate),"
-                   " drawn as markers on the episode-length and success panels")
+    p.add_argument("--heldout", nargs="*", default=[],
+                   help="CSVs of held-out evaluations (samples, mean_episode_s, success_rate), drawn as"
+                        " markers on the episode-length and success panels (labels: --heldout-label)")
+    p.add_argument("--heldout-label", nargs="*", default=None)
     a = p.parse_args()
     fig, ax = plt.subplots(1, 4, figsize=(16, 3.6))
     for i, path in enumerate(a.log):
@@ -54,17 +56,21 @@ def main():
         ax[3].plot(x, smooth([100 * v for v in col(rows, "success_rate")], n), lw=0.8)
         if "assist" in rows[0] and any(v > 0 for v in col(rows, "assist")):
             ax[2].plot(x, [10 * v for v in col(rows, "assist")], "k--", lw=0.6, label="assist x 10")
-    if a.heldout:
-        rows = list(csv.DictReader(open(a.heldout)))
+    for i, path in enumerate(a.heldout):
+        rows = list(csv.DictReader(open(path)))
         x = [v / 1e6 for v in col(rows, "samples")]
-        ax[2].plot(x, col(rows, "mean_episode_s"), "ko", ms=3, label="held-out eval (20 s limit)")
-        ax[3].plot(x, [100 * v for v in col(rows, "success_rate")], "ko", ms=3)
+        name = a.heldout_label[i] if a.heldout_label and i < len(a.heldout_label) else path
+        m = ["ko", "k^", "ks", "kd"][i % 4]
+        ax[2].plot(x, col(rows, "mean_episode_s"), m, ms=3, label=f"held-out eval, {name} (20 s limit)")
+        ax[3].plot(x, [100 * v for v in col(rows, "success_rate")], m, ms=3, label=f"held-out, {name}")
     for a_, t in zip(ax, ["task reward per step", "style reward per step", "episode length (s)", "success (% of episodes)"]):
         a_.set_title(t)
         a_.set_xlabel("samples (millions)")
         a_.grid(alpha=0.3)
     ax[0].legend(fontsize=7)
     ax[2].legend(fontsize=7)
+    if a.heldout:
+        ax[3].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(a.out, dpi=110)
     print("wrote", a.out)
