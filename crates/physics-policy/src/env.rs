@@ -236,12 +236,12 @@ impl Env {
         &self.goal
     }
 
-    /// The furniture of this episode and where it stands (sit and lie).
     /// This episode started on the object (see [`EnvConfig::interaction_start_probability`]).
     pub fn started_on_object(&self) -> bool {
         self.interaction_start
     }
 
+    /// The furniture of this episode and where it stands (sit and lie).
     pub fn furniture(&self) -> Option<&(ObjectAsset, Placement)> {
         self.asset.as_ref()
     }
@@ -490,12 +490,12 @@ impl Env {
         self.sim.read(&mut self.states);
         let mut info = StepInfo {
             episode_s: self.time_s(),
+            interaction_start: self.interaction_start,
             ..StepInfo::default()
         };
         if !crate::state::is_finite(&self.states) {
             info.exploded = true;
             info.done = true;
-            info.interaction_start = self.interaction_start;
             amp.fill(0.0);
             self.reset();
             self.observe(obs);
@@ -539,7 +539,6 @@ impl Env {
                 Vec3::new(b.position.x - target.x, 0.0, b.position.z - target.z).length() > 0.5;
             fell |= self.config.early_termination && self.box_lifted && bottom < 0.05 && far;
         }
-        info.interaction_start = self.interaction_start;
         let timeout = self.step_index >= self.max_steps;
         info.done = fell || timeout;
         info.truncated = timeout && !fell;

@@ -155,12 +155,7 @@ impl ReferenceMotion {
             fps: c.fps,
         })
     }
-}
 
-/// Pelvis height below which a reference frame counts as seated or lying, metres.
-pub const SEATED_PELVIS_M: f32 = 0.65;
-
-impl ReferenceMotion {
     /// A random frame (not the first) of a random clip, placed on an object: moved and turned
     /// so the clip's last seated or lying frame (the key) would put the pelvis over `pelvis`
     /// with the body facing `direction` (sit: the seat's facing; lie: pelvis to head,
@@ -177,20 +172,15 @@ impl ReferenceMotion {
         }
         let c = &self.clips[rng.random_range(0..self.clips.len())];
         let f = rng.random_range(1..c.poses.len());
-        let key = c
-            .poses
-            .iter()
-            .rev()
-            .find(|p| p.root_translation.y < SEATED_PELVIS_M)
-            .or(c.poses.last())?;
-        let key_dir = if c.name.starts_with("lie") {
+        let key = c.last_seated().or(c.poses.last())?;
+        let key_yaw = if c.name.starts_with("lie") {
             let pos = PhysSkeleton::amp().positions(key);
-            pos[crate::humanoid::HEAD] - pos[0]
+            let along = pos[crate::humanoid::HEAD] - pos[0];
+            along.x.atan2(along.z)
         } else {
-            key.rotations[0] * Vec3::Z
+            crate::state::heading(key.rotations[0])
         };
-        let yaw_of = |d: Vec3| d.x.atan2(d.z);
-        let turn = Quat::from_rotation_y(yaw_of(direction) - yaw_of(key_dir));
+        let turn = Quat::from_rotation_y(direction.x.atan2(direction.z) - key_yaw);
         let lift = (pelvis.y - key.root_translation.y).max(0.0);
         let stand_y = c
             .poses
@@ -217,6 +207,19 @@ impl ReferenceMotion {
             prev: at(c.poses[f - 1]),
             fps: c.fps,
         })
+    }
+}
+
+/// Pelvis height below which a reference frame counts as seated or lying, metres.
+pub const SEATED_PELVIS_M: f32 = 0.65;
+
+impl ReferenceClip {
+    /// The clip's last seated or lying frame (an entry's end, where the object must be).
+    fn last_seated(&self) -> Option<&PhysPose> {
+        self.poses
+            .iter()
+            .rev()
+            .find(|p| p.root_translation.y < SEATED_PELVIS_M)
     }
 }
 
@@ -279,14 +282,8 @@ pub fn kinematic_states(
 /// lying body, else somewhere 1-10 m away (returns centre and rotation).
 fn demo_object(clip: &ReferenceClip, frame: usize, rng: &mut impl Rng) -> (Vec3, Quat) {
     let sk = PhysSkeleton::amp();
-    let seated = |p: &PhysPose| p.root_translation.y < SEATED_PELVIS_M;
     let key = if clip.name.starts_with("sit") || clip.name.starts_with("lie") {
-        // The frame of the clip that is seated or lying (the last one for an entry).
-        clip.poses
-            .iter()
-            .rev()
-            .find(|p| seated(p))
-            .or(clip.poses.get(frame))
+        clip.last_seated().or(clip.poses.get(frame))
     } else {
         None
     };
