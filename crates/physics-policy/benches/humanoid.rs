@@ -1,7 +1,8 @@
 //! `cargo bench -p hsi-physics-policy --bench humanoid`: humanoid physics steps per second on
-//! one core at 120 Hz (4 solver iterations), the humanoid under random PD targets (new every
-//! 4 steps, as a 30 Hz policy would), against the baseline measured in the same run: the same
-//! bodies, gains and limits on rapier's reduced-coordinate multibody joints. Also the full
+//! one core at 120 Hz, the humanoid under random PD targets (new every 4 steps, as a 30 Hz
+//! policy would), against the baseline measured in the same run: the same bodies, gains, limits
+//! and solver settings on rapier's reduced-coordinate multibody joints. Also the earlier and
+//! rapier's default solver settings, which chatter more or cost more. Also the full
 //! environment (observation, reward, termination) per control step. Target: >= 20k steps/s.
 //! Prints a table and writes `target/bench-interphys.json`.
 #![allow(clippy::unwrap_used, clippy::needless_range_loop)]
@@ -41,11 +42,13 @@ fn impulse(steps: usize, config: SimConfig) -> f64 {
 }
 
 /// The baseline: the same humanoid on multibody joints (PD as motors on each DoF).
-fn multibody(steps: usize) -> f64 {
+fn multibody(steps: usize, config: SimConfig) -> f64 {
     let spec = HumanoidSpec::amp();
     let (off, sc) = spec.action_offset_scale();
     let mut world = PhysicsWorld::new();
     world.integration_parameters.dt = PHYSICS_DT_S;
+    world.integration_parameters.num_solver_iterations = config.solver_iterations;
+    world.integration_parameters.num_internal_pgs_iterations = config.internal_iterations;
     world.insert_collider(
         ColliderBuilder::cuboid(200.0, 1.0, 200.0).translation(Vec3::new(0.0, -1.0, 0.0)),
         None,
@@ -136,30 +139,53 @@ fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     let steps = if quick { 1200 } else { 12_000 };
     let reps = if quick { 1 } else { 3 };
-    let imp = best(|| impulse(steps, SimConfig::default()), reps);
-    let one_pgs = SimConfig {
-        internal_iterations: 1,
-        ..SimConfig::default()
+    let config = SimConfig::default();
+    let solver = |c: SimConfig| {
+        format!(
+            "{} substeps x {} PGS iteration{}",
+            c.solver_iterations,
+            c.internal_iterations,
+            if c.internal_iterations == 1 { "" } else { "s" }
+        )
     };
-    let imp1 = best(|| impulse(steps, one_pgs), reps);
-    let mb = best(|| multibody(steps / 10), reps);
+    let previous = SimConfig {
+        solver_iterations: 4,
+        internal_iterations: 2,
+        ..config
+    };
+    let rapier_default = SimConfig {
+        solver_iterations: 4,
+        internal_iterations: 1,
+        ..config
+    };
+    let imp = best(|| impulse(steps, config), reps);
+    let imp_prev = best(|| impulse(steps, previous), reps);
+    let imp_rapier = best(|| impulse(steps, rapier_default), reps);
+    let mb = best(|| multibody(steps / 10, config), reps);
     let sit = best(|| env_control(TaskKind::Sit, 16, steps / 40), reps);
     let carry = best(|| env_control(TaskKind::Carry, 16, steps / 40), reps);
-    println!(
-        "humanoid physics steps per second, one core, 120 Hz, 4 solver iterations, random PD targets"
-    );
-    let internal = SimConfig::default().internal_iterations;
+    println!("humanoid physics steps per second, one core, 120 Hz, random PD targets");
     println!("| variant | steps/s | ratio |");
     println!("|---|---|---|");
     println!(
-        "| impulse joints + motors (hsi, {internal} PGS iterations per substep) | {imp:.0} | {:.1}x |",
+        "| impulse joints + motors (hsi, {}) | {imp:.0} | {:.1}x |",
+        solver(config),
         imp / mb
     );
     println!(
-        "| impulse joints + motors, 1 PGS iteration (rapier's default; feet chatter) | {imp1:.0} | {:.1}x |",
-        imp1 / mb
+        "| impulse joints + motors, {} (hsi until 2026-12-14) | {imp_prev:.0} | {:.1}x |",
+        solver(previous),
+        imp_prev / mb
     );
-    println!("| multibody joints + motors (baseline) | {mb:.0} | 1.0x |");
+    println!(
+        "| impulse joints + motors, {} (rapier's default; feet chatter) | {imp_rapier:.0} | {:.1}x |",
+        solver(rapier_default),
+        imp_rapier / mb
+    );
+    println!(
+        "| multibody joints + motors, {} (baseline) | {mb:.0} | 1.0x |",
+        solver(config)
+    );
     println!(
         "environment control steps per second (1/30 s each, 4 physics steps, obs + reward), one thread, 16 envs:"
     );
@@ -172,7 +198,10 @@ fn main() {
         4.0 * carry
     );
     let json = serde_json::json!({
-        "impulse_steps_per_s": imp, "impulse_one_pgs_iteration_steps_per_s": imp1,
+        "impulse_steps_per_s": imp, "impulse_4x2_steps_per_s": imp_prev,
+        "impulse_rapier_default_steps_per_s": imp_rapier,
+        "solver_iterations": config.solver_iterations,
+        "internal_pgs_iterations": config.internal_iterations,
         "multibody_steps_per_s": mb, "ratio": imp / mb,
         "env_sit_control_steps_per_s": sit, "env_carry_control_steps_per_s": carry,
     });

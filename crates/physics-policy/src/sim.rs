@@ -26,11 +26,15 @@ pub const ASSIST_MAX_TORQUE: f32 = 400.0;
 /// Simulation settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimConfig {
-    /// Solver iterations (substeps) per physics step (rapier's default is 4).
+    /// Solver iterations (substeps) per physics step (rapier's default is 4). Each one rebuilds
+    /// the joint rows, so at a fixed number of solve passes fewer substeps are cheaper.
     pub solver_iterations: usize,
-    /// PGS iterations inside each solver iteration (rapier's default is 1). With 1, a body
-    /// standing under PD chatters on its feet: they hop 2.4 cm and turn 35 degrees within a
-    /// second; with 2 they stay within 1.4 mm (`tests/sim.rs`).
+    /// PGS iterations inside each solver iteration (rapier's default is 1). With rapier's 4 x 1
+    /// a body standing under PD chatters: its feet hop 2.4 cm and turn 26 degrees within half
+    /// a second. 4 x 2 (the setting until 2026-12-14) holds them within 0.4 mm and 8 degrees;
+    /// the default 2 x 4 lets them settle 5 mm into the floor (rapier's allowed penetration),
+    /// with no hop and under 4 degrees of turn, and steps 1.3x faster (`tests/sim.rs`,
+    /// `docs/bench/interphys.txt`).
     pub internal_iterations: usize,
     /// Friction of every contact (MJCF: 1.0).
     pub friction: f32,
@@ -41,8 +45,8 @@ pub struct SimConfig {
 impl Default for SimConfig {
     fn default() -> Self {
         SimConfig {
-            solver_iterations: 4,
-            internal_iterations: 2,
+            solver_iterations: 2,
+            internal_iterations: 4,
             friction: 1.0,
             gravity_m_s2: 9.81,
         }

@@ -37,37 +37,42 @@ fn rest_targets_hold_the_body_up_and_the_joints_together() {
     assert!(separation(&s) < 2e-3, "joint separation {}", separation(&s));
 }
 
-/// Largest foot lift (m) and foot turn (rad) over the first half second under rest targets.
-fn foot_chatter(config: SimConfig) -> (f32, f32) {
+/// Over the first half second under rest targets: the largest foot rise above its rest height
+/// and fall below it (m), and the largest foot turn (rad).
+fn foot_chatter(config: SimConfig) -> (f32, f32, f32) {
     let mut sim = HumanoidSim::new(HumanoidSpec::amp(), config);
     sim.set_pd_targets(&[0.0; DOF_COUNT]);
     let mut s = BodyStates::default();
     sim.read(&mut s);
     let rest = [s.position[11].y, s.position[14].y];
-    let (mut lift, mut turn) = (0.0f32, 0.0f32);
+    let (mut hop, mut sink, mut turn) = (0.0f32, 0.0f32, 0.0f32);
     for _ in 0..60 {
         sim.step();
         sim.read(&mut s);
         for (k, b) in [11, 14].into_iter().enumerate() {
-            lift = lift.max((s.position[b].y - rest[k]).abs());
+            hop = hop.max(s.position[b].y - rest[k]);
+            sink = sink.max(rest[k] - s.position[b].y);
             turn = turn.max(s.rotation[b].angle_between(Quat::IDENTITY));
         }
     }
-    (lift, turn)
+    (hop, sink, turn)
 }
 
 #[test]
 fn feet_rest_on_the_floor_without_chattering() {
-    let (lift, turn) = foot_chatter(SimConfig::default());
-    assert!(lift < 0.004, "feet hop {lift} m");
+    let (hop, sink, turn) = foot_chatter(SimConfig::default());
+    assert!(hop < 0.002, "feet hop {hop} m");
+    // rapier lets contacts penetrate up to 5 mm (its allowed linear error) before it pushes.
+    assert!(sink < 0.006, "feet sink {sink} m");
     assert!(turn < 0.15, "feet turn {turn} rad");
-    // One PGS iteration per substep (rapier's default) is what made them hop.
-    let one = SimConfig {
+    // rapier's default 4 substeps x 1 PGS iteration is what made them hop.
+    let rapier_default = SimConfig {
+        solver_iterations: 4,
         internal_iterations: 1,
         ..SimConfig::default()
     };
-    let (lift1, _) = foot_chatter(one);
-    assert!(lift1 > 0.015, "one internal iteration: feet hop {lift1} m");
+    let (hop1, _, _) = foot_chatter(rapier_default);
+    assert!(hop1 > 0.015, "rapier's default: feet hop {hop1} m");
 }
 
 #[test]
