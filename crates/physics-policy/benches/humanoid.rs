@@ -10,7 +10,7 @@
 use glam::Vec3;
 use hsi_physics_policy::humanoid::{DOF_COUNT, DOF_OFFSETS, HumanoidSpec, JOINT_BODIES, JointKind};
 use hsi_physics_policy::reference::ReferenceMotion;
-use hsi_physics_policy::sim::{HumanoidSim, PHYSICS_DT_S, SimConfig, geom_collider, joint_for};
+use hsi_physics_policy::sim::{HumanoidSim, SimConfig, geom_collider, joint_for};
 use hsi_physics_policy::{EnvConfig, TaskKind, VecEnv};
 use rand::{Rng, SeedableRng};
 use rapier3d::prelude::*;
@@ -46,9 +46,7 @@ fn multibody(steps: usize, config: SimConfig) -> f64 {
     let spec = HumanoidSpec::amp();
     let (off, sc) = spec.action_offset_scale();
     let mut world = PhysicsWorld::new();
-    world.integration_parameters.dt = PHYSICS_DT_S;
-    world.integration_parameters.num_solver_iterations = config.solver_iterations;
-    world.integration_parameters.num_internal_pgs_iterations = config.internal_iterations;
+    config.apply(&mut world);
     world.insert_collider(
         ColliderBuilder::cuboid(200.0, 1.0, 200.0).translation(Vec3::new(0.0, -1.0, 0.0)),
         None,

@@ -175,12 +175,11 @@ impl ReferenceMotion {
         let key = c.last_seated().or(c.poses.last())?;
         let key_yaw = if c.name.starts_with("lie") {
             let pos = PhysSkeleton::amp().positions(key);
-            let along = pos[crate::humanoid::HEAD] - pos[0];
-            along.x.atan2(along.z)
+            crate::state::yaw_of(pos[crate::humanoid::HEAD] - pos[0])
         } else {
             crate::state::heading(key.rotations[0])
         };
-        let turn = Quat::from_rotation_y(direction.x.atan2(direction.z) - key_yaw);
+        let turn = Quat::from_rotation_y(crate::state::yaw_of(direction) - key_yaw);
         let lift = (pelvis.y - key.root_translation.y).max(0.0);
         let stand_y = c
             .poses
@@ -292,7 +291,7 @@ fn demo_object(clip: &ReferenceClip, frame: usize, rng: &mut impl Rng) -> (Vec3,
             let pos = sk.positions(p);
             let mid = (pos[0] + pos[crate::humanoid::HEAD]) * 0.5;
             let along = pos[crate::humanoid::HEAD] - pos[0];
-            let yaw = (-along.x).atan2(-along.z);
+            let yaw = crate::state::yaw_of(-along);
             (Vec3::new(mid.x, 0.3, mid.z), Quat::from_rotation_y(yaw))
         }
         Some(p) => {

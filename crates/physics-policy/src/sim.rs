@@ -42,6 +42,17 @@ pub struct SimConfig {
     pub gravity_m_s2: f32,
 }
 
+impl SimConfig {
+    /// Sets `world`'s step, gravity and solver iterations (shared with the benchmark's
+    /// multibody baseline, so both run the same solver).
+    pub fn apply(&self, world: &mut PhysicsWorld) {
+        world.integration_parameters.dt = PHYSICS_DT_S;
+        world.gravity = Vec3::new(0.0, -self.gravity_m_s2, 0.0);
+        world.integration_parameters.num_solver_iterations = self.solver_iterations.max(1);
+        world.integration_parameters.num_internal_pgs_iterations = self.internal_iterations.max(1);
+    }
+}
+
 impl Default for SimConfig {
     fn default() -> Self {
         SimConfig {
@@ -164,11 +175,7 @@ impl HumanoidSim {
     /// Builds the world with the humanoid standing at rest at the origin, facing +Z.
     pub fn new(spec: HumanoidSpec, config: SimConfig) -> HumanoidSim {
         let mut world = PhysicsWorld::new();
-        world.integration_parameters.dt = PHYSICS_DT_S;
-        world.gravity = Vec3::new(0.0, -config.gravity_m_s2, 0.0);
-        world.integration_parameters.num_solver_iterations = config.solver_iterations.max(1);
-        world.integration_parameters.num_internal_pgs_iterations =
-            config.internal_iterations.max(1);
+        config.apply(&mut world);
         world.insert_collider(
             // The floor: a thick slab with its top at y = 0.
             ColliderBuilder::cuboid(200.0, 1.0, 200.0)

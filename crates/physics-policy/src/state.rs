@@ -34,13 +34,18 @@ pub fn heading_inverse(root: Quat) -> Quat {
     Quat::from_rotation_y(-heading(root))
 }
 
+/// Yaw of a direction (radians about +Y, 0 = along +Z), from its horizontal part.
+pub fn yaw_of(direction: Vec3) -> f32 {
+    direction.x.atan2(direction.z)
+}
+
 /// Heading angle (radians about +Y, 0 = facing +Z; 0 when the forward axis is vertical).
 pub fn heading(root: Quat) -> f32 {
     let f = root * Vec3::Z;
     if f.x.abs() + f.z.abs() < 1e-6 {
         0.0
     } else {
-        f.x.atan2(f.z)
+        yaw_of(f)
     }
 }
 
