@@ -6,7 +6,7 @@
 use crate::error::{PolicyError, Result};
 use crate::humanoid::{DOF_COUNT, HumanoidSpec, pd_targets};
 use crate::objects::{ObjectAsset, ObjectSource, Placement, procedural};
-use crate::reference::ReferenceMotion;
+use crate::reference::{ClipOnObject, ReferenceMotion, kinematic_states};
 use crate::sim::{BodyStates, HumanoidSim, SimConfig};
 use crate::state::{CHAR_OBJ_OBS, CHAR_OBS, character_features, object_features};
 use crate::task::{self, Goal, TaskKind};
@@ -24,6 +24,15 @@ pub const PROJECTILE_KG: f32 = 1.2;
 pub const PROJECTILE_RADIUS_M: f32 = 0.08;
 pub const PROJECTILE_SPEED_M_S: f32 = 8.0;
 
+/// Starts on the object may overlap it by this much (metres; rapier's allowed penetration).
+const START_CLEARANCE_M: f32 = 0.005;
+/// Such starts are tried moved forward by up to `START_SHIFTS` steps of this (metres), each
+/// raised up to `START_LIFTS` times by the deepest overlap, at most `START_MAX_LIFT_M`.
+const START_SHIFT_STEP_M: f32 = 0.04;
+const START_SHIFTS: usize = 8;
+const START_LIFTS: usize = 3;
+const START_MAX_LIFT_M: f32 = 0.08;
+
 /// The settings of an environment (validated by [`EnvConfig::validate`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct EnvConfig {
@@ -38,6 +47,12 @@ pub struct EnvConfig {
     /// policy meet the end of the task before it can walk there (0 when evaluating; no effect
     /// for carry). Drawn after [`EnvConfig::rsi_probability`]'s start is set aside.
     pub interaction_start_probability: f32,
+    /// Name prefixes of the clips such starts draw from (empty: the task's
+    /// [`crate::reference::interaction_clips`]).
+    pub interaction_clips: Vec<String>,
+    /// Report [`task::tracking_reward`] against the continuation of the start's clip in
+    /// episodes that start on the object ([`StepInfo::tracking`]; a training aid).
+    pub tracking: bool,
     /// Object distance from the character's start, metres.
     pub distance_m: (f32, f32),
     /// Uniform furniture scale.
@@ -66,6 +81,8 @@ impl EnvConfig {
             episode_s: task.episode_s(),
             rsi_probability: 0.5,
             interaction_start_probability: 0.0,
+            interaction_clips: Vec::new(),
+            tracking: false,
             distance_m: (1.0, 10.0),
             scale: (0.8, 1.2),
             box_scale: (0.5, 1.5),
@@ -150,6 +167,9 @@ pub struct StepInfo {
     /// This episode started on the object ([`EnvConfig::interaction_start_probability`]):
     /// its success says little about reaching the object.
     pub interaction_start: bool,
+    /// [`task::tracking_reward`] of this step (0 unless [`EnvConfig::tracking`] and the
+    /// episode started on the object).
+    pub tracking: f32,
 }
 
 /// One environment.
@@ -160,6 +180,8 @@ pub struct Env {
     /// The task's interaction clips, for starts on the object.
     interaction: Arc<ReferenceMotion>,
     interaction_start: bool,
+    /// Where the start's clip was placed (the tracking reference).
+    track: Option<ClipOnObject>,
     /// The goal's anchor in the world (furniture tasks).
     anchor: Option<Anchor>,
     offset: [f32; DOF_COUNT],
@@ -186,8 +208,26 @@ impl Env {
         let spec = HumanoidSpec::amp();
         let (offset, scale) = spec.action_offset_scale();
         let sim = HumanoidSim::new(spec, config.sim);
-        let interaction =
-            Arc::new(reference.only(crate::reference::interaction_clips(config.task)));
+        let interaction = if config.interaction_clips.is_empty() {
+            reference.only(crate::reference::interaction_clips(config.task))
+        } else {
+            let p: Vec<&str> = config
+                .interaction_clips
+                .iter()
+                .map(|s| s.as_str())
+                .collect();
+            reference.only(&p)
+        };
+        if config.interaction_start_probability > 0.0
+            && interaction.is_empty()
+            && !config.task.is_carry()
+        {
+            return Err(PolicyError::Config(format!(
+                "no reference clip starts with any of {:?}",
+                config.interaction_clips
+            )));
+        }
+        let interaction = Arc::new(interaction);
         let reference = Arc::new(reference.only(&crate::reference::START_CLIPS));
         let max_steps = (config.episode_s * crate::CONTROL_HZ as f32)
             .round()
@@ -199,6 +239,7 @@ impl Env {
             reference,
             interaction,
             interaction_start: false,
+            track: None,
             anchor: None,
             offset,
             scale,
@@ -241,6 +282,24 @@ impl Env {
         self.interaction_start
     }
 
+    /// The action that drives the PD targets to the next frame of the clip this episode
+    /// started in (episodes that start on the object; `false` otherwise): playback of the
+    /// reference through the PD controllers, for the tracking bootstrap's baselines.
+    pub fn reference_action(&self, out: &mut [f32; DOF_COUNT]) -> bool {
+        let Some(t) = self.track else { return false };
+        let Some(r) = t.state(&self.interaction, self.step_index as usize + 1) else {
+            return false;
+        };
+        crate::humanoid::action_for_pose(
+            &self.sim.spec,
+            &self.offset,
+            &self.scale,
+            &r.pose.world_rotations(),
+            out,
+        );
+        true
+    }
+
     /// The furniture of this episode and where it stands (sit and lie).
     pub fn furniture(&self) -> Option<&(ObjectAsset, Placement)> {
         self.asset.as_ref()
@@ -273,6 +332,7 @@ impl Env {
         self.asset = None;
         self.anchor = None;
         self.interaction_start = false;
+        self.track = None;
         // The character: at the origin, random heading, rest pose or a reference state.
         let yaw = self
             .rng
@@ -335,16 +395,48 @@ impl Env {
             ) => (pelvis, h - pelvis),
             _ => return,
         };
-        let Some(r) = self
+        let Some((r, placed)) = self
             .interaction
             .sample_on_object(&mut self.rng, pelvis, direction)
         else {
             return;
         };
-        self.sim.set_pose(&r.pose, Some((&r.prev, r.fps)));
+        // The clips' bodies are not the humanoid's capsules, nor every seat as deep as the
+        // clip's: a start that overlaps the furniture is thrown off it by the solver. Move it
+        // forward (along `direction`) and up until it is clear, or as clear as it gets.
+        let forward = Vec3::new(direction.x, 0.0, direction.z).normalize_or_zero();
+        let mut best = (f32::INFINITY, Vec3::ZERO);
+        'search: for k in 0..=START_SHIFTS {
+            let mut by = forward * (k as f32 * START_SHIFT_STEP_M);
+            for _ in 0..START_LIFTS {
+                self.set_shifted_pose(&r, by);
+                let depth = self.sim.furniture_penetration_m();
+                if depth < best.0 {
+                    best = (depth, by);
+                }
+                if depth <= START_CLEARANCE_M {
+                    break 'search;
+                }
+                by.y += depth;
+                if by.y > START_MAX_LIFT_M {
+                    break;
+                }
+            }
+        }
+        let mut placed = placed;
+        placed.shift(best.1);
+        self.set_shifted_pose(&r, best.1);
+        self.track = Some(placed);
         self.sim.set_pd_targets(&self.targets);
         self.sim.read(&mut self.states);
         self.interaction_start = true;
+    }
+
+    fn set_shifted_pose(&mut self, r: &crate::reference::ReferenceState, by: Vec3) {
+        let (mut pose, mut prev) = (r.pose, r.prev);
+        pose.root_translation += by;
+        prev.root_translation += by;
+        self.sim.set_pose(&pose, Some((&prev, r.fps)));
     }
 
     fn random_spot(&mut self, avoid_radius: f32) -> Vec3 {
@@ -524,6 +616,14 @@ impl Env {
                 task::carry_reward(&self.states, b.0, b.1, target)
             }
         };
+        if let (true, Some(r)) = (
+            self.config.tracking,
+            self.track
+                .and_then(|t| t.state(&self.interaction, self.step_index as usize)),
+        ) {
+            let want = kinematic_states(&self.sim.spec, &r.pose, &r.prev, r.fps);
+            info.tracking = task::tracking_reward(&self.states, &want);
+        }
         info.goal_distance_m =
             task::goal_distance(&self.goal, &self.states, bx.map(|b| b.position));
         info.success = info.goal_distance_m < task::success_radius(self.config.task);
@@ -581,6 +681,8 @@ impl Env {
                     }
                 }
                 Goal::Furniture { .. } => {
+                    // The clip's continuation no longer ends on the object.
+                    self.track = None;
                     if let Some((asset, mut p)) = self.asset.take() {
                         p.translation += shift;
                         p.rotation = turn * p.rotation;

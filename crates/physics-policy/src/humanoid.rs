@@ -340,6 +340,40 @@ impl HumanoidSpec {
     }
 }
 
+/// The action whose PD targets are the joint rotations of `world_rotations` (body rotations
+/// in the world, [`hsi_core::motion::PhysPose::world_rotations`]): the inverse of
+/// [`pd_targets`], clamped to [-1, 1] per entry. Drives a reference pose through the PD
+/// controllers alone (the tracking bootstrap's playback).
+pub fn action_for_pose(
+    spec: &HumanoidSpec,
+    offset: &[f32; DOF_COUNT],
+    scale: &[f32; DOF_COUNT],
+    world_rotations: &[glam::Quat; BODY_COUNT],
+    out: &mut [f32; DOF_COUNT],
+) {
+    for (j, &b) in JOINT_BODIES.iter().enumerate() {
+        let o = DOF_OFFSETS[j];
+        let parent = spec.bodies[b].parent.unwrap_or(0);
+        let mut local = world_rotations[parent].inverse() * world_rotations[b];
+        if local.w < 0.0 {
+            local = -local;
+        }
+        match spec.bodies[b].joint {
+            JointKind::Ball { .. } => {
+                let e = local.to_scaled_axis();
+                for i in 0..3 {
+                    out[o + i] = (e[i] / scale[o + i]).clamp(-1.0, 1.0);
+                }
+            }
+            JointKind::Hinge { .. } => {
+                let a = crate::state::hinge_angle(local);
+                out[o] = ((a - offset[o]) / scale[o]).clamp(-1.0, 1.0);
+            }
+            JointKind::Free | JointKind::Fixed => {}
+        }
+    }
+}
+
 /// PD targets `offset + scale * a` of an action (non-finite entries count as 0).
 pub fn pd_targets(
     offset: &[f32; DOF_COUNT],
@@ -361,6 +395,48 @@ mod tests {
         // MuJoCo reports 48.89 kg for amp_humanoid.xml.
         let m = HumanoidSpec::amp().mass_kg();
         assert!((m - 48.89).abs() < 0.05, "{m}");
+    }
+
+    #[test]
+    fn action_for_pose_inverts_pd_targets() {
+        let h = HumanoidSpec::amp();
+        let (offset, scale) = h.action_offset_scale();
+        let mut action = [0.0f32; DOF_COUNT];
+        for (i, a) in action.iter_mut().enumerate() {
+            *a = 0.6 * ((i as f32) * 0.37).sin();
+        }
+        let mut targets = [0.0; DOF_COUNT];
+        pd_targets(&offset, &scale, &action, &mut targets);
+        // World rotations of a chain whose local joint rotations are the targets.
+        let mut world = [glam::Quat::IDENTITY; BODY_COUNT];
+        for b in 1..BODY_COUNT {
+            let j = JOINT_BODIES.iter().position(|&x| x == b);
+            let local = match (j, h.bodies[b].joint) {
+                (Some(j), JointKind::Ball { .. }) => {
+                    let o = DOF_OFFSETS[j];
+                    glam::Quat::from_scaled_axis(glam::Vec3::new(
+                        targets[o],
+                        targets[o + 1],
+                        targets[o + 2],
+                    ))
+                }
+                (Some(j), JointKind::Hinge { .. }) => {
+                    glam::Quat::from_rotation_x(targets[DOF_OFFSETS[j]])
+                }
+                _ => glam::Quat::IDENTITY,
+            };
+            world[b] = world[h.bodies[b].parent.unwrap_or(0)] * local;
+        }
+        let mut back = [0.0; DOF_COUNT];
+        action_for_pose(&h, &offset, &scale, &world, &mut back);
+        for i in 0..DOF_COUNT {
+            assert!(
+                (back[i] - action[i]).abs() < 1e-4,
+                "{i}: {} vs {}",
+                back[i],
+                action[i]
+            );
+        }
     }
 
     #[test]

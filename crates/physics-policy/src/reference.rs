@@ -156,22 +156,54 @@ impl ReferenceMotion {
         })
     }
 
-    /// A random frame (not the first) of a random clip, placed on an object: moved and turned
-    /// so the clip's last seated or lying frame (the key) would put the pelvis over `pelvis`
-    /// with the body facing `direction` (sit: the seat's facing; lie: pelvis to head,
-    /// horizontal). Where `pelvis` is higher than the key's, the clip is raised to it (fully at
-    /// the key, not at all while standing), so a start never sinks into the seat.
+    /// A random frame (not the first) of a random clip, placed on an object (see
+    /// [`ClipOnObject`]); also returns the placement, so later frames of the same clip can be
+    /// placed the same way (the tracking reward's reference).
     pub fn sample_on_object(
         &self,
         rng: &mut impl Rng,
         pelvis: Vec3,
         direction: Vec3,
-    ) -> Option<ReferenceState> {
+    ) -> Option<(ReferenceState, ClipOnObject)> {
         if self.clips.is_empty() {
             return None;
         }
-        let c = &self.clips[rng.random_range(0..self.clips.len())];
-        let f = rng.random_range(1..c.poses.len());
+        let clip = rng.random_range(0..self.clips.len());
+        let c = &self.clips[clip];
+        let frame = rng.random_range(1..c.poses.len());
+        let placed = ClipOnObject::new(c, clip, frame, pelvis, direction)?;
+        Some((placed.state(self, 0)?, placed))
+    }
+}
+
+/// A clip placed on an object: moved and turned so the clip's last seated or lying frame (the
+/// key) would put the pelvis over `pelvis` with the body facing `direction` (sit: the seat's
+/// facing; lie: pelvis to head, horizontal). Where `pelvis` is higher than the key's, the clip
+/// is raised to it (fully at the key, not at all while standing), so a start never sinks into
+/// the seat.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClipOnObject {
+    /// Index of the clip in its [`ReferenceMotion`], and the frame the episode started from.
+    pub clip: usize,
+    pub start_frame: usize,
+    turn: Quat,
+    pelvis: Vec3,
+    key: Vec3,
+    lift: f32,
+    stand_y: f32,
+    span: f32,
+    /// Added to every frame by [`ClipOnObject::shift`].
+    shift_m: Vec3,
+}
+
+impl ClipOnObject {
+    fn new(
+        c: &ReferenceClip,
+        clip: usize,
+        start_frame: usize,
+        pelvis: Vec3,
+        direction: Vec3,
+    ) -> Option<ClipOnObject> {
         let key = c.last_seated().or(c.poses.last())?;
         let key_yaw = if c.name.starts_with("lie") {
             let pos = PhysSkeleton::amp().positions(key);
@@ -179,31 +211,55 @@ impl ReferenceMotion {
         } else {
             crate::state::heading(key.rotations[0])
         };
-        let turn = Quat::from_rotation_y(crate::state::yaw_of(direction) - key_yaw);
-        let lift = (pelvis.y - key.root_translation.y).max(0.0);
         let stand_y = c
             .poses
             .iter()
             .map(|p| p.root_translation.y)
             .fold(key.root_translation.y, f32::max);
-        let span = stand_y - key.root_translation.y;
-        let k = key.root_translation;
-        let at = |p: PhysPose| {
-            let mut q = p;
-            let share = if span < 0.05 {
-                1.0
-            } else {
-                ((stand_y - p.root_translation.y) / span).clamp(0.0, 1.0)
-            };
-            let rel = p.root_translation - Vec3::new(k.x, 0.0, k.z);
-            q.root_translation =
-                Vec3::new(pelvis.x, 0.0, pelvis.z) + turn * rel + Vec3::Y * (lift * share);
-            q.rotations[0] = (turn * p.rotations[0]).normalize();
-            q
+        Some(ClipOnObject {
+            clip,
+            start_frame,
+            turn: Quat::from_rotation_y(crate::state::yaw_of(direction) - key_yaw),
+            pelvis,
+            key: key.root_translation,
+            lift: (pelvis.y - key.root_translation.y).max(0.0),
+            stand_y,
+            span: stand_y - key.root_translation.y,
+            shift_m: Vec3::ZERO,
+        })
+    }
+
+    /// Moves every placed frame by `by` (world metres; clearing an overlap with the object).
+    pub fn shift(&mut self, by: Vec3) {
+        self.shift_m += by;
+    }
+
+    fn place(&self, p: PhysPose) -> PhysPose {
+        let mut q = p;
+        let share = if self.span < 0.05 {
+            1.0
+        } else {
+            ((self.stand_y - p.root_translation.y) / self.span).clamp(0.0, 1.0)
         };
+        let rel = p.root_translation - Vec3::new(self.key.x, 0.0, self.key.z);
+        q.root_translation = Vec3::new(self.pelvis.x, 0.0, self.pelvis.z)
+            + self.turn * rel
+            + Vec3::Y * (self.lift * share)
+            + self.shift_m;
+        q.rotations[0] = (self.turn * p.rotations[0]).normalize();
+        q
+    }
+
+    /// The placed state `steps` frames after the start frame; past the clip's end it holds
+    /// the last frame, at rest. `None` when `motion` is not the one the clip was drawn from.
+    pub fn state(&self, motion: &ReferenceMotion, steps: usize) -> Option<ReferenceState> {
+        let c = motion.clips.get(self.clip)?;
+        let f = (self.start_frame + steps).min(c.poses.len().checked_sub(1)?);
+        let held = self.start_frame + steps >= c.poses.len();
+        let prev = if held { f } else { f.checked_sub(1)? };
         Some(ReferenceState {
-            pose: at(c.poses[f]),
-            prev: at(c.poses[f - 1]),
+            pose: self.place(*c.poses.get(f)?),
+            prev: self.place(c.poses[prev]),
             fps: c.fps,
         })
     }

@@ -400,6 +400,41 @@ impl HumanoidSim {
         Some(h)
     }
 
+    /// The deepest overlap of a humanoid collider with furniture now, metres (0 when none).
+    /// Poses set by [`HumanoidSim::set_pose`] count before any step (collider poses are taken
+    /// from the bodies).
+    pub fn furniture_penetration_m(&self) -> f32 {
+        let mut deepest = 0.0f32;
+        for h in &self.bodies {
+            let Some(rb) = self.world.bodies.get(*h) else {
+                continue;
+            };
+            for ch in rb.colliders() {
+                let Some(c) = self.world.colliders.get(*ch) else {
+                    continue;
+                };
+                let at = c
+                    .position_wrt_parent()
+                    .map_or(*rb.position(), |local| rb.position() * local);
+                for fh in &self.furniture {
+                    let Some(f) = self.world.colliders.get(*fh) else {
+                        continue;
+                    };
+                    if let Ok(Some(k)) = rapier3d::parry::query::contact(
+                        &at,
+                        c.shape(),
+                        f.position(),
+                        f.shape(),
+                        0.0,
+                    ) {
+                        deepest = deepest.max(-k.dist);
+                    }
+                }
+            }
+        }
+        deepest
+    }
+
     /// Removes every piece of furniture.
     pub fn clear_furniture(&mut self) {
         for h in self.furniture.drain(..) {

@@ -221,6 +221,26 @@ pub fn carry_reward(s: &BodyStates, box_center: Vec3, box_velocity: Vec3, target
     0.2 * walk + 0.2 * r_hands + 0.3 * r_move + 0.3 * r_place
 }
 
+/// Tracking (a training aid, DeepMimic's form, not an InterPhys term): how closely the body
+/// follows a reference frame `r`, `0.5 exp(-5 mean_b angle_b^2) + 0.5 exp(-20 mean_b |x_b -
+/// x*_b|^2)`: rotations over the pelvis and the 12 jointed bodies (the hands are welded to the
+/// forearms, their reference wrist turn unreachable), origins over all 15 bodies. Paid only in
+/// episodes that start in an interaction clip, whose continuation is known
+/// (`EnvConfig::tracking`); the policy never sees the reference.
+pub fn tracking_reward(s: &BodyStates, r: &BodyStates) -> f32 {
+    use crate::humanoid::{BODY_COUNT, JOINT_BODIES};
+    let mut rot = 0.0;
+    for b in std::iter::once(0).chain(JOINT_BODIES) {
+        let a = s.rotation[b].angle_between(r.rotation[b]);
+        rot += a * a;
+    }
+    let pos: f32 = (0..BODY_COUNT)
+        .map(|b| s.position[b].distance_squared(r.position[b]))
+        .sum();
+    let rot_mean = rot / (JOINT_BODIES.len() + 1) as f32;
+    0.5 * (-5.0 * rot_mean).exp() + 0.5 * (-20.0 * pos / BODY_COUNT as f32).exp()
+}
+
 /// Distance that decides success (and is reported as precision): sit = pelvis to target, lie =
 /// the larger of pelvis and head distances, carry = box centre to target.
 pub fn goal_distance(goal: &Goal, s: &BodyStates, box_center: Option<Vec3>) -> f32 {
@@ -327,6 +347,26 @@ mod tests {
         let want =
             0.3 * (0.5 * (-12.5f32).exp() + 0.5) + 0.7 * (-10.0 * obj.length_squared()).exp();
         assert!((r_to - want).abs() < 1e-6);
+    }
+
+    #[test]
+    fn tracking_reward_is_one_on_the_reference_and_falls_with_the_error() {
+        let mut r = BodyStates::default();
+        for b in 0..15 {
+            r.position[b] = Vec3::new(0.1 * b as f32, 1.0, 0.0);
+            r.rotation[b] = Quat::from_rotation_y(0.2 * b as f32);
+        }
+        assert!((tracking_reward(&r, &r) - 1.0).abs() < 1e-5);
+        let mut s = r;
+        for b in 0..15 {
+            s.position[b] += Vec3::new(0.0, 0.0, 0.1);
+            s.rotation[b] = Quat::from_rotation_x(0.3) * r.rotation[b];
+        }
+        // 0.5 e^{-5 * 0.09} + 0.5 e^{-20 * 0.01}.
+        let want = 0.5 * (-0.45f32).exp() + 0.5 * (-0.2f32).exp();
+        assert!((tracking_reward(&s, &r) - want).abs() < 1e-4);
+        s.position[3] += Vec3::Y;
+        assert!(tracking_reward(&s, &r) < want);
     }
 
     #[test]

@@ -263,3 +263,72 @@ fn interaction_starts_put_the_character_on_the_goal() {
     c.interaction_start_probability = 1.5;
     assert!(Env::new(c, r).is_err());
 }
+
+#[test]
+fn seated_starts_clear_the_seat_and_playback_keeps_them_seated() {
+    // A start sunk into the seat (the clips' legs are not the capsules, nor every seat as
+    // shallow as the clip's) is thrown off it by the solver; playing the seated clip back
+    // through the PD controllers must keep the body where the clip is.
+    let r = shipped();
+    let (mut clear, mut followed) = (0, 0);
+    let n = 16;
+    for seed in 0..n {
+        let mut c = EnvConfig::new(TaskKind::Sit, seed);
+        c.interaction_start_probability = 1.0;
+        c.interaction_clips = vec!["sit_idle".into()];
+        c.tracking = true;
+        let mut e = Env::new(c, r.clone()).unwrap();
+        assert!(e.started_on_object());
+        if e.sim().furniture_penetration_m() <= 0.01 {
+            clear += 1;
+        }
+        let mut obs = vec![0.0; e.obs_dim()];
+        let mut amp = vec![0.0; 114];
+        let mut track = Vec::new();
+        for _ in 0..30 {
+            let mut a = [0.0; DOF_COUNT];
+            assert!(e.reference_action(&mut a));
+            let i = e.step(&a, &mut obs, &mut amp).unwrap();
+            assert!(
+                i.tracking > 0.0 && i.tracking <= 1.0,
+                "{seed}: {}",
+                i.tracking
+            );
+            track.push(i.tracking);
+            if i.done {
+                break;
+            }
+        }
+        let last = *track.last().unwrap();
+        if track.len() == 30 && last > 0.6 {
+            followed += 1;
+        }
+    }
+    assert!(
+        clear >= n - 1,
+        "only {clear} of {n} seated starts clear the furniture"
+    );
+    assert!(
+        followed >= n - 2,
+        "playback stayed on the clip in only {followed} of {n}"
+    );
+    // Ordinary episodes and configurations without tracking pay none.
+    let mut c = EnvConfig::new(TaskKind::Sit, 0);
+    c.tracking = true;
+    let mut e = Env::new(c, r.clone()).unwrap();
+    let mut a = [0.0; DOF_COUNT];
+    assert!(!e.reference_action(&mut a));
+    let mut obs = vec![0.0; e.obs_dim()];
+    let mut amp = vec![0.0; 114];
+    assert_eq!(e.step(&a, &mut obs, &mut amp).unwrap().tracking, 0.0);
+    let mut c = EnvConfig::new(TaskKind::Sit, 0);
+    c.interaction_start_probability = 1.0;
+    let mut e = Env::new(c, r.clone()).unwrap();
+    assert_eq!(e.step(&a, &mut obs, &mut amp).unwrap().tracking, 0.0);
+    // Clip prefixes that name nothing are a configuration error.
+    let mut c = EnvConfig::new(TaskKind::Sit, 0);
+    c.interaction_start_probability = 0.5;
+    c.interaction_clips = vec!["no_such_clip".into()];
+    let e = Env::new(c, r).err().unwrap().to_string();
+    assert!(e.contains("no_such_clip"), "{e}");
+}

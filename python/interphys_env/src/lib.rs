@@ -29,7 +29,7 @@ struct VecEnv {
 #[pymethods]
 impl VecEnv {
     #[new]
-    #[pyo3(signature = (task, num_envs, seed=0, threads=0, perturb=false, held_out=false, rsi_probability=0.5, episode_s=None, distance_m=None, interaction_start=0.0))]
+    #[pyo3(signature = (task, num_envs, seed=0, threads=0, perturb=false, held_out=false, rsi_probability=0.5, episode_s=None, distance_m=None, interaction_start=0.0, interaction_clips=None, tracking=false))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         task: &str,
@@ -42,6 +42,8 @@ impl VecEnv {
         episode_s: Option<f32>,
         distance_m: Option<(f32, f32)>,
         interaction_start: f32,
+        interaction_clips: Option<Vec<String>>,
+        tracking: bool,
     ) -> PyResult<VecEnv> {
         let kind = TaskKind::parse(task).ok_or_else(|| {
             err(format!(
@@ -52,6 +54,8 @@ impl VecEnv {
         c.perturb = perturb;
         c.rsi_probability = rsi_probability;
         c.interaction_start_probability = interaction_start;
+        c.interaction_clips = interaction_clips.unwrap_or_default();
+        c.tracking = tracking;
         c.objects = hsi_physics_policy::objects::ObjectSource::Procedural { held_out };
         if let Some(s) = episode_s {
             c.episode_s = s;
@@ -143,7 +147,7 @@ impl VecEnv {
 
     /// Per-environment step details: success (bool), first_success_s (nan if none),
     /// goal_distance_m, exploded (bool), interaction_start (bool: the episode began on the
-    /// object).
+    /// object), tracking (the tracking reward, 0 unless `tracking` and an interaction start).
     fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
         let d = pyo3::types::PyDict::new(py);
         let i = &self.inner.info;
@@ -172,7 +176,24 @@ impl VecEnv {
             "interaction_start",
             PyArray1::from_vec(py, i.iter().map(|x| x.interaction_start).collect()),
         )?;
+        d.set_item(
+            "tracking",
+            PyArray1::from_vec(py, i.iter().map(|x| x.tracking).collect()),
+        )?;
         Ok(d)
+    }
+
+    /// `(n, 28)` actions that drive each environment's PD targets to the next frame of the clip
+    /// its episode started in (NaN rows for episodes that did not start on the object).
+    fn reference_actions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let mut out = vec![f32::NAN; self.inner.len() * DOF_COUNT];
+        for (e, row) in self.inner.envs().iter().zip(out.chunks_mut(DOF_COUNT)) {
+            let mut a = [0.0; DOF_COUNT];
+            if e.reference_action(&mut a) {
+                row.copy_from_slice(&a);
+            }
+        }
+        matrix(py, &out, DOF_COUNT)
     }
 
     /// `count` demonstration transitions for the discriminator, `(count, 2 * amp_dim)`: two

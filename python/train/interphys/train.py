@@ -9,6 +9,11 @@ reference clips (`demo_transitions`), with a gradient penalty on them. Checkpoin
 networks, optimisers, normalisers and counters: `--resume` continues exactly, with the
 learning rates as configured (not as saved). `log.csv` is the learning curve.
 
+Tracking (`--w-track`, with `--interaction-start`): episodes that start on the object in a
+frame of an interaction clip (e.g. part-way through sitting down) are also paid for following
+the rest of that clip, DeepMimic-style; a bootstrap for the last metre of the task that RL does
+not find from the task and style rewards alone. Ordinary episodes are never paid for it.
+
 Curriculum (`--widen-at`): training starts with objects `--distance` away and pushes the far end
 out whenever enough recent episodes succeed; the range reached is saved in the checkpoint and a
 resumed curriculum continues from it.
@@ -46,7 +51,9 @@ def parse():
     p.add_argument("--w-style", type=float, default=0.5)
     p.add_argument("--grad-penalty", type=float, default=5.0)
     p.add_argument("--bounds-loss", type=float, default=10.0)
-    p.add_argument("--log-std", type=float, default=-1.6)
+    p.add_argument("--log-std", type=float, default=-1.6,
+                   help="fixed log standard deviation of the policy (AMP's: -2.9; the shipped sit"
+                        " policy trained with -1.6, whose noise makes sitting down fail)")
     p.add_argument("--hidden", default="512,256")
     p.add_argument("--disc-hidden", default="256,256")
     p.add_argument("--threads", type=int, default=2, help="Rust stepping threads")
@@ -72,6 +79,13 @@ def parse():
                    help="share of episodes that start on the object, in a frame of the task's"
                         " interaction clips (sitting down, seated, lying); their successes are"
                         " left out of success_rate and the curriculum")
+    p.add_argument("--interaction-clips", default="",
+                   help="comma-separated name prefixes of the clips those starts draw from"
+                        " (empty: the task's; e.g. sit_enter for starts that still have to sit down)")
+    p.add_argument("--w-track", type=float, default=0.0,
+                   help="weight of the tracking reward (a training aid; Rust's task::tracking_reward)"
+                        " paid in episodes that start on the object, for following the rest of the"
+                        " start's clip; the policy never sees the clip (0: off)")
     p.add_argument("--keep-every", type=int, default=0,
                    help="also keep a copy of every Nth iteration's checkpoint as snap_<samples>.pt"
                         " (for eval_curve.py; 0: none)")
@@ -105,7 +119,9 @@ def main():
     os.makedirs(a.out, exist_ok=True)
     dist = tuple(float(x) for x in a.distance.split(","))
     env = hsi_interphys.VecEnv(a.task, a.envs, seed=a.seed, threads=a.threads, distance_m=dist,
-                               interaction_start=a.interaction_start)
+                               interaction_start=a.interaction_start,
+                               interaction_clips=[c for c in a.interaction_clips.split(",") if c] or None,
+                               tracking=a.w_track > 0)
     hidden = tuple(int(x) for x in a.hidden.split(","))
     actor = Actor(env.obs_dim, env.action_dim, hidden, a.log_std)
     critic = Critic(env.obs_dim, hidden)
@@ -122,7 +138,8 @@ def main():
         opt.load_state_dict(ck["opt"])
         dopt.load_state_dict(ck["dopt"])
         state = ck["state"]
-        # The configured learning rates win over the saved ones.
+        # The configured learning rates and exploration noise win over the saved ones.
+        actor.log_std.fill_(a.log_std)
         for g in opt.param_groups:
             g["lr"] = a.lr
         for g in dopt.param_groups:
@@ -155,7 +172,9 @@ def main():
         b_done = torch.zeros(T, N, dtype=torch.bool)
         b_trunc = torch.zeros(T, N, dtype=torch.bool)
         b_amp = torch.zeros(T, N, 2 * env.amp_dim)
+        b_track = torch.zeros(T, N)
         episodes, successes, ep_seconds = 0, 0, []
+        on_object, on_object_ok = 0, 0
         env_time = 0.0
         with torch.no_grad():
             for t in range(T):
@@ -164,18 +183,22 @@ def main():
                 logp = (-((act - mu) ** 2) / (2 * std**2)).sum(-1)
                 te = time.time()
                 o2, r, d, tr, amp = env.step(act.numpy().astype(np.float32))
-                info = env.info() if d.any() else None
+                info = env.info() if (d.any() or a.w_track > 0) else None
                 env_time += time.time() - te
                 b_obs[t], b_act[t], b_logp[t] = obs, act, logp
                 b_rew[t] = torch.from_numpy(r)
                 b_done[t] = torch.from_numpy(d)
                 b_trunc[t] = torch.from_numpy(tr)
+                if a.w_track > 0:
+                    b_track[t] = torch.from_numpy(info["tracking"])
                 b_amp[t] = torch.cat([obs[:, : env.amp_dim], torch.from_numpy(amp)], -1)
                 ep_len += 1
                 for i in np.nonzero(d)[0]:
                     ep_seconds.append(ep_len[i] / 30.0)
                     ep_len[i] = 0
                     if info["interaction_start"][i]:
+                        on_object += 1
+                        on_object_ok += int(not np.isnan(info["first_success_s"][i]))
                         continue
                     episodes += 1
                     ok = not np.isnan(info["first_success_s"][i])
@@ -189,7 +212,8 @@ def main():
             logits = disc(flat_amp)
             style = -torch.log(torch.clamp(1 - torch.sigmoid(logits), min=1e-4)).reshape(T, N)
             fell = (b_done & ~b_trunc).float()
-            reward = a.w_task * b_rew + a.w_style * style + a.alive_bonus * (1.0 - fell)
+            reward = (a.w_task * b_rew + a.w_style * style + a.alive_bonus * (1.0 - fell)
+                      + a.w_track * b_track)
             normed = actor.norm(b_obs.reshape(-1, env.obs_dim))
             val = critic(normed).reshape(T, N)
             next_val = critic(actor.norm(obs))
@@ -246,7 +270,8 @@ def main():
                round(b_rew.mean().item(), 4), round(style.mean().item(), 4), episodes,
                round(successes / episodes, 4) if episodes else "", round(float(np.mean(ep_seconds)), 2) if ep_seconds else "",
                round(float(np.mean(d_real_acc)), 3), round(float(np.mean(d_fake_acc)), 3), round(assist, 3),
-               state["distance"][1]]
+               state["distance"][1], round(b_track.mean().item(), 4),
+               round(on_object_ok / on_object, 4) if on_object else ""]
         w.writerow(row)
         log.flush()
         recent = recent[-a.widen_window:]
@@ -269,7 +294,8 @@ def main():
 
 LOG_HEADER = ["iteration", "samples", "seconds", "env_steps_per_s", "learner_samples_per_s",
               "task_reward", "style_reward", "episodes", "success_rate", "mean_episode_s",
-              "disc_real", "disc_fake", "assist", "distance_hi"]
+              "disc_real", "disc_fake", "assist", "distance_hi",
+              "tracking_reward", "object_start_success"]
 
 
 def open_log(path, resume):
