@@ -395,21 +395,35 @@ impl Env {
             ) => (pelvis, h - pelvis),
             _ => return,
         };
-        let Some((r, placed)) = self
+        let Some(placed) = self
             .interaction
             .sample_on_object(&mut self.rng, pelvis, direction)
         else {
             return;
         };
-        // The clips' bodies are not the humanoid's capsules, nor every seat as deep as the
-        // clip's: a start that overlaps the furniture is thrown off it by the solver. Move it
-        // forward (along `direction`) and up until it is clear, or as clear as it gets.
         let forward = Vec3::new(direction.x, 0.0, direction.z).normalize_or_zero();
+        let placed = self.clear_of_furniture(placed, forward);
+        if !self.set_placed_pose(&placed, Vec3::ZERO) {
+            return;
+        }
+        self.track = Some(placed);
+        self.sim.set_pd_targets(&self.targets);
+        self.sim.read(&mut self.states);
+        self.interaction_start = true;
+    }
+
+    /// The clips' bodies are not the humanoid's capsules, nor every seat as deep as the
+    /// clip's: a start that overlaps the furniture is thrown off it by the solver. Returns
+    /// `placed` moved forward (along `forward`) and up until its start is clear, or as clear
+    /// as it gets.
+    fn clear_of_furniture(&mut self, placed: ClipOnObject, forward: Vec3) -> ClipOnObject {
         let mut best = (f32::INFINITY, Vec3::ZERO);
         'search: for k in 0..=START_SHIFTS {
             let mut by = forward * (k as f32 * START_SHIFT_STEP_M);
             for _ in 0..START_LIFTS {
-                self.set_shifted_pose(&r, by);
+                if !self.set_placed_pose(&placed, by) {
+                    break 'search;
+                }
                 let depth = self.sim.furniture_penetration_m();
                 if depth < best.0 {
                     best = (depth, by);
@@ -425,18 +439,19 @@ impl Env {
         }
         let mut placed = placed;
         placed.shift(best.1);
-        self.set_shifted_pose(&r, best.1);
-        self.track = Some(placed);
-        self.sim.set_pd_targets(&self.targets);
-        self.sim.read(&mut self.states);
-        self.interaction_start = true;
+        placed
     }
 
-    fn set_shifted_pose(&mut self, r: &crate::reference::ReferenceState, by: Vec3) {
-        let (mut pose, mut prev) = (r.pose, r.prev);
-        pose.root_translation += by;
-        prev.root_translation += by;
-        self.sim.set_pose(&pose, Some((&prev, r.fps)));
+    /// Poses the humanoid in the start of `placed` moved by `by`; `false` when the clip is
+    /// not among this environment's interaction clips.
+    fn set_placed_pose(&mut self, placed: &ClipOnObject, by: Vec3) -> bool {
+        let mut p = *placed;
+        p.shift(by);
+        let Some(r) = p.state(&self.interaction, 0) else {
+            return false;
+        };
+        self.sim.set_pose(&r.pose, Some((&r.prev, r.fps)));
+        true
     }
 
     fn random_spot(&mut self, avoid_radius: f32) -> Vec3 {
@@ -616,11 +631,11 @@ impl Env {
                 task::carry_reward(&self.states, b.0, b.1, target)
             }
         };
-        if let (true, Some(r)) = (
-            self.config.tracking,
-            self.track
-                .and_then(|t| t.state(&self.interaction, self.step_index as usize)),
-        ) {
+        if let Some(r) = self
+            .track
+            .filter(|_| self.config.tracking)
+            .and_then(|t| t.state(&self.interaction, self.step_index as usize))
+        {
             let want = kinematic_states(&self.sim.spec, &r.pose, &r.prev, r.fps);
             info.tracking = task::tracking_reward(&self.states, &want);
         }

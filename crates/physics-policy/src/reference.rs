@@ -157,22 +157,21 @@ impl ReferenceMotion {
     }
 
     /// A random frame (not the first) of a random clip, placed on an object (see
-    /// [`ClipOnObject`]); also returns the placement, so later frames of the same clip can be
-    /// placed the same way (the tracking reward's reference).
+    /// [`ClipOnObject`]; its [`ClipOnObject::state`] at 0 is the start, later steps the
+    /// tracking reward's reference).
     pub fn sample_on_object(
         &self,
         rng: &mut impl Rng,
         pelvis: Vec3,
         direction: Vec3,
-    ) -> Option<(ReferenceState, ClipOnObject)> {
+    ) -> Option<ClipOnObject> {
         if self.clips.is_empty() {
             return None;
         }
         let clip = rng.random_range(0..self.clips.len());
         let c = &self.clips[clip];
         let frame = rng.random_range(1..c.poses.len());
-        let placed = ClipOnObject::new(c, clip, frame, pelvis, direction)?;
-        Some((placed.state(self, 0)?, placed))
+        ClipOnObject::new(c, clip, frame, pelvis, direction)
     }
 }
 
@@ -191,7 +190,6 @@ pub struct ClipOnObject {
     key: Vec3,
     lift: f32,
     stand_y: f32,
-    span: f32,
     /// Added to every frame by [`ClipOnObject::shift`].
     shift_m: Vec3,
 }
@@ -224,7 +222,6 @@ impl ClipOnObject {
             key: key.root_translation,
             lift: (pelvis.y - key.root_translation.y).max(0.0),
             stand_y,
-            span: stand_y - key.root_translation.y,
             shift_m: Vec3::ZERO,
         })
     }
@@ -236,10 +233,11 @@ impl ClipOnObject {
 
     fn place(&self, p: PhysPose) -> PhysPose {
         let mut q = p;
-        let share = if self.span < 0.05 {
+        let span = self.stand_y - self.key.y;
+        let share = if span < 0.05 {
             1.0
         } else {
-            ((self.stand_y - p.root_translation.y) / self.span).clamp(0.0, 1.0)
+            ((self.stand_y - p.root_translation.y) / span).clamp(0.0, 1.0)
         };
         let rel = p.root_translation - Vec3::new(self.key.x, 0.0, self.key.z);
         q.root_translation = Vec3::new(self.pelvis.x, 0.0, self.pelvis.z)

@@ -52,7 +52,7 @@ def parse():
     return p.parse_args()
 
 
-def playback_data(a, actor):
+def playback_data(a):
     env = hsi_interphys.VecEnv(a.task, a.envs, seed=a.seed + 101, threads=a.threads,
                                interaction_start=1.0, interaction_clips=a.clips.split(","),
                                distance_m=tuple(float(x) for x in a.distance.split(",")))
@@ -94,7 +94,7 @@ def main():
     actor = Actor(probe.obs_dim, probe.action_dim, tuple(int(x) for x in a.hidden.split(",")))
     actor.load_state_dict(ck["actor"])
     t0 = time.time()
-    px, py = playback_data(a, actor)
+    px, py = playback_data(a)
     sx, sy = self_data(a, actor)
     print(f"data: {len(px)} playback and {len(sx)} self samples in {time.time() - t0:.0f} s", flush=True)
     px, py, sx, sy = (torch.from_numpy(v) for v in (px, py, sx, sy))
