@@ -6,7 +6,9 @@
 use crate::error::{PolicyError, Result};
 use crate::humanoid::{DOF_COUNT, HumanoidSpec, pd_targets};
 use crate::objects::{ObjectAsset, ObjectSource, Placement, procedural};
-use crate::reference::{ClipOnObject, ReferenceMotion, kinematic_states};
+use crate::reference::{
+    ClipAtStart, ClipOnObject, ReferenceMotion, ReferenceState, kinematic_states,
+};
 use crate::sim::{BodyStates, HumanoidSim, SimConfig};
 use crate::state::{CHAR_OBJ_OBS, CHAR_OBS, character_features, object_features};
 use crate::task::{self, Goal, TaskKind};
@@ -33,6 +35,22 @@ const START_SHIFTS: usize = 8;
 const START_LIFTS: usize = 3;
 const START_MAX_LIFT_M: f32 = 0.08;
 
+/// How far from straight at the object an episode that starts in a gait may face, radians
+/// (see [`EnvConfig::track_gait_starts`]).
+pub const GAIT_AIM_RAD: f32 = 0.5;
+
+/// A cycle slower than this is a loop in place (an idle), not a gait to follow, m/s.
+pub const MIN_GAIT_M_S: f32 = 0.3;
+
+/// What an episode's tracking reward follows.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Track {
+    /// An interaction clip placed on the object.
+    Object(ClipOnObject),
+    /// The start's clip (a cycle) continued from where the episode started.
+    Start(ClipAtStart),
+}
+
 /// The settings of an environment (validated by [`EnvConfig::validate`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct EnvConfig {
@@ -53,6 +71,13 @@ pub struct EnvConfig {
     /// Report [`task::tracking_reward`] against the continuation of the start's clip in
     /// episodes that start on the object ([`StepInfo::tracking`]; a training aid).
     pub tracking: bool,
+    /// Episodes that start in a frame of a gait (a cycle that travels, see
+    /// [`MIN_GAIT_M_S`]: the walks) face the object
+    /// (within [`GAIT_AIM_RAD`]) and, with [`EnvConfig::tracking`], are paid the tracking
+    /// reward against the cycle continued from the start until its pelvis comes within the
+    /// object's clearance radius or passes it: a gait to follow on the way (a training aid, off when
+    /// evaluating).
+    pub track_gait_starts: bool,
     /// Object distance from the character's start, metres.
     pub distance_m: (f32, f32),
     /// Uniform furniture scale.
@@ -83,6 +108,7 @@ impl EnvConfig {
             interaction_start_probability: 0.0,
             interaction_clips: Vec::new(),
             tracking: false,
+            track_gait_starts: false,
             distance_m: (1.0, 10.0),
             scale: (0.8, 1.2),
             box_scale: (0.5, 1.5),
@@ -168,7 +194,8 @@ pub struct StepInfo {
     /// its success says little about reaching the object.
     pub interaction_start: bool,
     /// [`task::tracking_reward`] of this step (0 unless [`EnvConfig::tracking`] and the
-    /// episode started on the object).
+    /// episode started on the object or, with [`EnvConfig::track_gait_starts`], in a gait
+    /// still short of the object).
     pub tracking: f32,
 }
 
@@ -181,7 +208,9 @@ pub struct Env {
     interaction: Arc<ReferenceMotion>,
     interaction_start: bool,
     /// Where the start's clip was placed (the tracking reference).
-    track: Option<ClipOnObject>,
+    track: Option<Track>,
+    /// Tracking a cycle stops where its pelvis comes this close to the object (metres).
+    clearance_m: f32,
     /// The goal's anchor in the world (furniture tasks).
     anchor: Option<Anchor>,
     offset: [f32; DOF_COUNT],
@@ -240,6 +269,7 @@ impl Env {
             interaction,
             interaction_start: false,
             track: None,
+            clearance_m: 0.0,
             anchor: None,
             offset,
             scale,
@@ -286,8 +316,7 @@ impl Env {
     /// started in (episodes that start on the object; `false` otherwise): playback of the
     /// reference through the PD controllers, for the tracking bootstrap's baselines.
     pub fn reference_action(&self, out: &mut [f32; DOF_COUNT]) -> bool {
-        let Some(t) = self.track else { return false };
-        let Some(r) = t.state(&self.interaction, self.step_index as usize + 1) else {
+        let Some(r) = self.track_state(self.step_index as usize + 1) else {
             return false;
         };
         crate::humanoid::action_for_pose(
@@ -319,6 +348,14 @@ impl Env {
         self.step_index as f32 / crate::CONTROL_HZ as f32
     }
 
+    /// The tracking reference `steps` control steps after the start.
+    fn track_state(&self, steps: usize) -> Option<ReferenceState> {
+        match self.track? {
+            Track::Object(t) => t.state(&self.interaction, steps),
+            Track::Start(t) => t.state(&self.reference, steps),
+        }
+    }
+
     /// Starts a new episode (its randomness comes from the seed and the episode number).
     pub fn reset(&mut self) {
         self.episode += 1;
@@ -343,22 +380,28 @@ impl Env {
         } else {
             None
         };
-        match start {
+        match start.and_then(|c| c.state(&self.reference, 0)) {
             Some(r) => self.sim.set_pose(&r.pose, Some((&r.prev, r.fps))),
             None => self.sim.stand_at(Vec3::ZERO, yaw),
         }
+        let aim = start
+            .filter(|c| c.travel_m_s > MIN_GAIT_M_S && self.config.track_gait_starts)
+            .map(|_| yaw);
         self.targets = [0.0; DOF_COUNT];
         self.sim.set_pd_targets(&self.targets);
         self.sim.read(&mut self.states);
         // The object.
         if self.config.task.is_carry() {
-            self.place_box();
+            self.place_box(aim);
         } else {
-            self.place_furniture();
+            self.place_furniture(aim);
             let p = self.config.interaction_start_probability;
             if p > 0.0 && self.rng.random::<f32>() < p {
                 self.start_on_object();
             }
+        }
+        if let (None, Some(_)) = (self.track, aim) {
+            self.track = start.map(Track::Start);
         }
         // Perturbations.
         self.projectile_steps.clear();
@@ -406,7 +449,7 @@ impl Env {
         if !self.set_placed_pose(&placed, Vec3::ZERO) {
             return;
         }
-        self.track = Some(placed);
+        self.track = Some(Track::Object(placed));
         self.sim.set_pd_targets(&self.targets);
         self.sim.read(&mut self.states);
         self.interaction_start = true;
@@ -454,17 +497,23 @@ impl Env {
         true
     }
 
-    fn random_spot(&mut self, avoid_radius: f32) -> Vec3 {
+    /// A spot `distance_m` away, in a random direction or within [`GAIT_AIM_RAD`] of `aim`
+    /// (a heading); `clearance_m` becomes `avoid_radius`.
+    fn random_spot(&mut self, avoid_radius: f32, aim: Option<f32>) -> Vec3 {
         let root = self.states.position[0];
         let (lo, hi) = self.config.distance_m;
         let d = self.rng.random_range(lo..=hi).max(avoid_radius);
-        let a = self
-            .rng
-            .random_range(-std::f32::consts::PI..std::f32::consts::PI);
+        self.clearance_m = avoid_radius;
+        let a = match aim {
+            Some(yaw) => yaw + self.rng.random_range(-GAIT_AIM_RAD..=GAIT_AIM_RAD),
+            None => self
+                .rng
+                .random_range(-std::f32::consts::PI..std::f32::consts::PI),
+        };
         Vec3::new(root.x + d * a.sin(), 0.0, root.z + d * a.cos())
     }
 
-    fn place_furniture(&mut self) {
+    fn place_furniture(&mut self, aim: Option<f32>) {
         let kind = anchor_kind(self.config.task);
         let asset = match &self.config.objects {
             ObjectSource::Procedural { held_out } => {
@@ -492,7 +541,7 @@ impl Env {
             .random_range(self.config.scale.0..=self.config.scale.1);
         let (center, size) = asset.bounds();
         let radius = 0.5 * (size.x * size.x + size.z * size.z).sqrt() * scale + 0.4;
-        let spot = self.random_spot(radius);
+        let spot = self.random_spot(radius, aim);
         let yaw = self
             .rng
             .random_range(-std::f32::consts::PI..std::f32::consts::PI);
@@ -531,7 +580,7 @@ impl Env {
         self.asset = Some((asset, placement));
     }
 
-    fn place_box(&mut self) {
+    fn place_box(&mut self, aim: Option<f32>) {
         let c = self.config.clone();
         let (s0, s1) = c.box_scale;
         let size = BOX_BASE_M
@@ -541,7 +590,7 @@ impl Env {
                 self.rng.random_range(s0..=s1),
             );
         let mass = self.rng.random_range(c.box_mass_kg.0..=c.box_mass_kg.1);
-        let spot = self.random_spot(0.8);
+        let spot = self.random_spot(0.8, aim);
         let yaw = self
             .rng
             .random_range(-std::f32::consts::PI..std::f32::consts::PI);
@@ -632,12 +681,21 @@ impl Env {
             }
         };
         if let Some(r) = self
-            .track
+            .track_state(self.step_index as usize)
             .filter(|_| self.config.tracking)
-            .and_then(|t| t.state(&self.interaction, self.step_index as usize))
         {
-            let want = kinematic_states(&self.sim.spec, &r.pose, &r.prev, r.fps);
-            info.tracking = task::tracking_reward(&self.states, &want);
+            let d = self.object.0 - r.pose.root_translation;
+            let d = Vec3::new(d.x, 0.0, d.z);
+            let v = r.pose.root_translation - r.prev.root_translation;
+            let arrived = d.length() < self.clearance_m || d.dot(v) < 0.0;
+            if matches!(self.track, Some(Track::Start(_))) && arrived {
+                // The gait would walk on into the object or past it: the task reward takes
+                // over.
+                self.track = None;
+            } else {
+                let want = kinematic_states(&self.sim.spec, &r.pose, &r.prev, r.fps);
+                info.tracking = task::tracking_reward(&self.states, &want);
+            }
         }
         info.goal_distance_m =
             task::goal_distance(&self.goal, &self.states, bx.map(|b| b.position));

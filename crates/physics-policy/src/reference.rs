@@ -132,27 +132,30 @@ impl ReferenceMotion {
     }
 
     /// A random frame (not the first) of a random clip, moved so the pelvis stands over
-    /// `origin` (horizontally) and turned so the pelvis heading is `yaw`.
-    pub fn sample(&self, rng: &mut impl Rng, origin: Vec3, yaw: f32) -> Option<ReferenceState> {
+    /// `origin` (horizontally) and turned so the pelvis heading is `yaw` (see
+    /// [`ClipAtStart`]; its [`ClipAtStart::state`] at 0 is the start).
+    pub fn sample(&self, rng: &mut impl Rng, origin: Vec3, yaw: f32) -> Option<ClipAtStart> {
         if self.clips.is_empty() {
             return None;
         }
-        let c = &self.clips[rng.random_range(0..self.clips.len())];
+        let clip = rng.random_range(0..self.clips.len());
+        let c = &self.clips[clip];
         let f = rng.random_range(1..c.poses.len());
-        let (pose, prev) = (c.poses[f], c.poses[f - 1]);
-        let turn = Quat::from_rotation_y(yaw - crate::state::heading(pose.rotations[0]));
-        let at = |p: PhysPose| {
-            let mut q = p;
-            let d = pose.root_translation;
-            let rel = p.root_translation - Vec3::new(d.x, 0.0, d.z);
-            q.root_translation = Vec3::new(origin.x, 0.0, origin.z) + turn * rel;
-            q.rotations[0] = (turn * p.rotations[0]).normalize();
-            q
+        let pose = c.poses[f];
+        let cycle = c.is_cycle();
+        let travel = match (c.poses.first(), c.poses.last()) {
+            (Some(a), Some(b)) if cycle => b.root_translation - a.root_translation,
+            _ => Vec3::ZERO,
         };
-        Some(ReferenceState {
-            pose: at(pose),
-            prev: at(prev),
-            fps: c.fps,
+        let seconds = (c.poses.len() - 1) as f32 / c.fps;
+        Some(ClipAtStart {
+            clip,
+            start_frame: f,
+            cycle,
+            travel_m_s: Vec3::new(travel.x, 0.0, travel.z).length() / seconds,
+            turn: Quat::from_rotation_y(yaw - crate::state::heading(pose.rotations[0])),
+            origin: Vec3::new(origin.x, 0.0, origin.z),
+            from: Vec3::new(pose.root_translation.x, 0.0, pose.root_translation.z),
         })
     }
 
@@ -263,10 +266,80 @@ impl ClipOnObject {
     }
 }
 
+/// A clip placed where an episode starts from one of its frames (reference state
+/// initialisation). A looping clip (a walk cycle) continues past its end by whole cycles, each
+/// moved on by the cycle's travel, so a gait can be tracked for as long as an episode lasts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClipAtStart {
+    /// Index of the clip in its [`ReferenceMotion`], and the frame the episode started from.
+    pub clip: usize,
+    pub start_frame: usize,
+    /// The clip's last frame repeats its first ([`ReferenceClip::is_cycle`]).
+    pub cycle: bool,
+    /// How fast a cycle travels (horizontal; 0 when not a cycle), m/s: a gait, or a loop
+    /// in place.
+    pub travel_m_s: f32,
+    turn: Quat,
+    /// Where the start frame's pelvis stands (horizontal), and where it stood in the clip.
+    origin: Vec3,
+    from: Vec3,
+}
+
+impl ClipAtStart {
+    /// The clip's frame `f` (counted from its first, continued by cycles), placed.
+    fn frame(&self, c: &ReferenceClip, f: usize) -> Option<PhysPose> {
+        let last = c.poses.len().checked_sub(1)?;
+        let (i, laps) = if self.cycle && last > 0 {
+            (f % last, (f / last) as f32)
+        } else {
+            (f.min(last), 0.0)
+        };
+        let travel = c.poses[last].root_translation - c.poses[0].root_translation;
+        let mut q = c.poses[i];
+        let rel = q.root_translation + Vec3::new(travel.x, 0.0, travel.z) * laps - self.from;
+        q.root_translation = self.origin + self.turn * rel;
+        q.rotations[0] = (self.turn * q.rotations[0]).normalize();
+        Some(q)
+    }
+
+    /// The placed state `steps` frames after the start frame; past the end of a clip that
+    /// is not a cycle it holds the last frame, at rest. `None` when `motion` is not the one
+    /// the clip was drawn from.
+    pub fn state(&self, motion: &ReferenceMotion, steps: usize) -> Option<ReferenceState> {
+        let c = motion.clips.get(self.clip)?;
+        let f = self.start_frame + steps;
+        let held = !self.cycle && f >= c.poses.len();
+        let prev = if held { f } else { f.checked_sub(1)? };
+        Some(ReferenceState {
+            pose: self.frame(c, f)?,
+            prev: self.frame(c, prev)?,
+            fps: c.fps,
+        })
+    }
+}
+
+/// How far a cycle's last frame's joints may be from its first's, radians.
+pub const CYCLE_TOLERANCE_RAD: f32 = 0.05;
+
 /// Pelvis height below which a reference frame counts as seated or lying, metres.
 pub const SEATED_PELVIS_M: f32 = 0.65;
 
 impl ReferenceClip {
+    /// The last frame repeats the first (every joint within [`CYCLE_TOLERANCE_RAD`], the
+    /// pelvis within 2 cm of the same height): a loop such as a walk cycle.
+    pub fn is_cycle(&self) -> bool {
+        let (Some(a), Some(b)) = (self.poses.first(), self.poses.last()) else {
+            return false;
+        };
+        self.poses.len() > 2
+            && (a.root_translation.y - b.root_translation.y).abs() < 0.02
+            && a.rotations
+                .iter()
+                .zip(&b.rotations)
+                .skip(1)
+                .all(|(p, q)| p.angle_between(*q) < CYCLE_TOLERANCE_RAD)
+    }
+
     /// The clip's last seated or lying frame (an entry's end, where the object must be).
     fn last_seated(&self) -> Option<&PhysPose> {
         self.poses

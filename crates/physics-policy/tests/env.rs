@@ -332,3 +332,59 @@ fn seated_starts_clear_the_seat_and_playback_keeps_them_seated() {
     let e = Env::new(c, r).err().unwrap().to_string();
     assert!(e.contains("no_such_clip"), "{e}");
 }
+
+#[test]
+fn gait_starts_face_the_object_and_track_the_walk_until_near_it() {
+    let r = shipped();
+    let mut gaits = 0;
+    for seed in 0..24 {
+        let mut c = EnvConfig::new(TaskKind::Sit, seed);
+        c.rsi_probability = 1.0;
+        c.distance_m = (3.0, 3.0);
+        c.tracking = true;
+        c.track_gait_starts = true;
+        c.early_termination = false;
+        let mut e = Env::new(c, r.clone()).unwrap();
+        let mut a = [0.0; DOF_COUNT];
+        if !e.reference_action(&mut a) {
+            continue;
+        }
+        gaits += 1;
+        let root = e.states().position[0];
+        let hsi_physics_policy::task::Goal::Furniture { center, .. } = *e.goal() else {
+            panic!("a sit goal");
+        };
+        let to = center - root;
+        let off = hsi_physics_policy::state::yaw_of(to)
+            - hsi_physics_policy::state::heading(e.states().rotation[0]);
+        assert!(
+            off.cos() > (hsi_physics_policy::env::GAIT_AIM_RAD + 0.05).cos(),
+            "{seed}: the object is {off} rad off the heading"
+        );
+        let mut obs = vec![0.0; e.obs_dim()];
+        let mut amp = vec![0.0; 114];
+        let mut paid = Vec::new();
+        for _ in 0..150 {
+            if !e.reference_action(&mut a) {
+                a = [0.0; DOF_COUNT];
+            }
+            paid.push(e.step(&a, &mut obs, &mut amp).unwrap().tracking);
+        }
+        // Paid on the way; stopped (for good) once the walk would reach the object.
+        assert!(
+            paid[..10].iter().all(|&t| t > 0.3),
+            "{seed}: {:?}",
+            &paid[..10]
+        );
+        let stop = paid.iter().position(|&t| t == 0.0).unwrap();
+        assert!(stop < 90, "{seed}: still tracking after {stop} steps");
+        assert!(paid[stop..].iter().all(|&t| t == 0.0), "{seed}");
+    }
+    assert!(gaits >= 4, "only {gaits} of 24 episodes start in a walk");
+    // Off by default: an RSI start in a walk is not tracked.
+    let mut c = EnvConfig::new(TaskKind::Sit, 0);
+    c.rsi_probability = 1.0;
+    c.tracking = true;
+    let e = Env::new(c, r).unwrap();
+    assert!(!e.reference_action(&mut [0.0; DOF_COUNT]));
+}

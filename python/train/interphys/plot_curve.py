@@ -63,17 +63,23 @@ def main():
         m = ["ko", "k^", "ks", "kd"][i % 4]
         ax[2].plot(x, col(rows, "mean_episode_s"), m, ms=3, label=f"held-out eval, {name} (20 s limit)")
         ax[3].plot(x, [100 * v for v in col(rows, "success_rate")], m, ms=3, label=f"held-out, {name}")
-    for a_, t in zip(ax, ["task reward per step", "style reward per step", "episode length (s)", "success (% of episodes)"]):
-        a_.set_title(t)
-        a_.set_xlabel("samples (millions)")
-        a_.grid(alpha=0.3)
-    ax[0].legend(fontsize=7)
     ax[2].legend(fontsize=7)
     if a.heldout:
         ax[3].legend(fontsize=7)
+    save(fig, ax, ["task reward per step", "style reward per step", "episode length (s)",
+                   "success (% of episodes)"], a.out)
+
+
+def save(fig, ax, titles, out):
+    """Titles and samples axes on every panel, a legend on the first, then the PNG."""
+    for a_, t in zip(ax, titles):
+        a_.set_title(t, fontsize=9)
+        a_.set_xlabel("samples (millions)")
+        a_.grid(alpha=0.3)
+    ax[0].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(a.out, dpi=110)
-    print("wrote", a.out)
+    fig.savefig(out, dpi=110)
+    print("wrote", out)
 
 
 if __name__ == "__main__":

@@ -12,7 +12,9 @@ learning rates as configured (not as saved). `log.csv` is the learning curve.
 Tracking (`--w-track`, with `--interaction-start`): episodes that start on the object in a
 frame of an interaction clip (e.g. part-way through sitting down) are also paid for following
 the rest of that clip, DeepMimic-style; a bootstrap for the last metre of the task that RL does
-not find from the task and style rewards alone. Ordinary episodes are never paid for it.
+not find from the task and style rewards alone. With `--track-gaits`, episodes that start in a
+walk frame face the object and are paid for following the walk cycle until it gets there: a
+gait to learn on the way. Other episodes are never paid for it.
 
 Curriculum (`--widen-at`): training starts with objects `--distance` away and pushes the far end
 out whenever enough recent episodes succeed; the range reached is saved in the checkpoint and a
@@ -86,6 +88,13 @@ def parse():
                    help="weight of the tracking reward (a training aid; Rust's task::tracking_reward)"
                         " paid in episodes that start on the object, for following the rest of the"
                         " start's clip; the policy never sees the clip (0: off)")
+    p.add_argument("--track-gaits", action="store_true",
+                   help="with --w-track: episodes that start in a walk frame face the object and are"
+                        " paid for following the walk cycle until it reaches the object (Rust's"
+                        " EnvConfig::track_gait_starts)")
+    p.add_argument("--rsi", type=float, default=0.5,
+                   help="share of ordinary episodes that start in a frame of the idle and walk clips"
+                        " (else standing in the rest pose)")
     p.add_argument("--keep-every", type=int, default=0,
                    help="also keep a copy of every Nth iteration's checkpoint as snap_<samples>.pt"
                         " (for eval_curve.py; 0: none)")
@@ -121,7 +130,8 @@ def main():
     env = hsi_interphys.VecEnv(a.task, a.envs, seed=a.seed, threads=a.threads, distance_m=dist,
                                interaction_start=a.interaction_start,
                                interaction_clips=[c for c in a.interaction_clips.split(",") if c] or None,
-                               tracking=a.w_track > 0)
+                               tracking=a.w_track > 0, track_gait_starts=a.track_gaits,
+                               rsi_probability=a.rsi)
     hidden = tuple(int(x) for x in a.hidden.split(","))
     actor = Actor(env.obs_dim, env.action_dim, hidden, a.log_std)
     critic = Critic(env.obs_dim, hidden)
