@@ -400,7 +400,7 @@ impl Env {
                 self.start_on_object();
             }
         }
-        if let (None, Some(_)) = (self.track, aim) {
+        if self.track.is_none() && aim.is_some() {
             self.track = start.map(Track::Start);
         }
         // Perturbations.

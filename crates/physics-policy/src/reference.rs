@@ -143,16 +143,18 @@ impl ReferenceMotion {
         let f = rng.random_range(1..c.poses.len());
         let pose = c.poses[f];
         let cycle = c.is_cycle();
-        let travel = match (c.poses.first(), c.poses.last()) {
+        let lap = match (c.poses.first(), c.poses.last()) {
             (Some(a), Some(b)) if cycle => b.root_translation - a.root_translation,
             _ => Vec3::ZERO,
         };
+        let lap_m = Vec3::new(lap.x, 0.0, lap.z);
         let seconds = (c.poses.len() - 1) as f32 / c.fps;
         Some(ClipAtStart {
             clip,
             start_frame: f,
             cycle,
-            travel_m_s: Vec3::new(travel.x, 0.0, travel.z).length() / seconds,
+            travel_m_s: lap_m.length() / seconds,
+            lap_m,
             turn: Quat::from_rotation_y(yaw - crate::state::heading(pose.rotations[0])),
             origin: Vec3::new(origin.x, 0.0, origin.z),
             from: Vec3::new(pose.root_translation.x, 0.0, pose.root_translation.z),
@@ -255,15 +257,28 @@ impl ClipOnObject {
     /// the last frame, at rest. `None` when `motion` is not the one the clip was drawn from.
     pub fn state(&self, motion: &ReferenceMotion, steps: usize) -> Option<ReferenceState> {
         let c = motion.clips.get(self.clip)?;
-        let f = (self.start_frame + steps).min(c.poses.len().checked_sub(1)?);
-        let held = self.start_frame + steps >= c.poses.len();
-        let prev = if held { f } else { f.checked_sub(1)? };
-        Some(ReferenceState {
-            pose: self.place(*c.poses.get(f)?),
-            prev: self.place(c.poses[prev]),
-            fps: c.fps,
+        let last = c.poses.len().checked_sub(1)?;
+        continued_state(c, self.start_frame + steps, false, |f| {
+            Some(self.place(c.poses[f.min(last)]))
         })
     }
+}
+
+/// The state at frame `f` of `c` placed by `frame` (which clamps or wraps `f`): past the end
+/// of a clip that does not loop, the last frame at rest (no velocity).
+fn continued_state(
+    c: &ReferenceClip,
+    f: usize,
+    loops: bool,
+    frame: impl Fn(usize) -> Option<PhysPose>,
+) -> Option<ReferenceState> {
+    let held = !loops && f >= c.poses.len();
+    let prev = if held { f } else { f.checked_sub(1)? };
+    Some(ReferenceState {
+        pose: frame(f)?,
+        prev: frame(prev)?,
+        fps: c.fps,
+    })
 }
 
 /// A clip placed where an episode starts from one of its frames (reference state
@@ -279,6 +294,8 @@ pub struct ClipAtStart {
     /// How fast a cycle travels (horizontal; 0 when not a cycle), m/s: a gait, or a loop
     /// in place.
     pub travel_m_s: f32,
+    /// A cycle's horizontal travel from its first frame to its last (clip space, metres).
+    lap_m: Vec3,
     turn: Quat,
     /// Where the start frame's pelvis stands (horizontal), and where it stood in the clip.
     origin: Vec3,
@@ -294,9 +311,8 @@ impl ClipAtStart {
         } else {
             (f.min(last), 0.0)
         };
-        let travel = c.poses[last].root_translation - c.poses[0].root_translation;
         let mut q = c.poses[i];
-        let rel = q.root_translation + Vec3::new(travel.x, 0.0, travel.z) * laps - self.from;
+        let rel = q.root_translation + self.lap_m * laps - self.from;
         q.root_translation = self.origin + self.turn * rel;
         q.rotations[0] = (self.turn * q.rotations[0]).normalize();
         Some(q)
@@ -307,13 +323,8 @@ impl ClipAtStart {
     /// the clip was drawn from.
     pub fn state(&self, motion: &ReferenceMotion, steps: usize) -> Option<ReferenceState> {
         let c = motion.clips.get(self.clip)?;
-        let f = self.start_frame + steps;
-        let held = !self.cycle && f >= c.poses.len();
-        let prev = if held { f } else { f.checked_sub(1)? };
-        Some(ReferenceState {
-            pose: self.frame(c, f)?,
-            prev: self.frame(c, prev)?,
-            fps: c.fps,
+        continued_state(c, self.start_frame + steps, self.cycle, |f| {
+            self.frame(c, f)
         })
     }
 }

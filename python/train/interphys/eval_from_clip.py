@@ -42,6 +42,26 @@ def parse():
     return p.parse_args()
 
 
+def controller(policy, env, hidden):
+    """`(act, samples)`: `act(obs) -> actions` for a checkpoint (its mean action), `playback`
+    (the tracked clip through PD alone) or `zero`; `samples` is the checkpoint's training count
+    (None for the baselines)."""
+    n = env.num_envs
+    if policy == "playback":
+        return (lambda obs: np.nan_to_num(env.reference_actions())), None
+    if policy == "zero":
+        return (lambda obs: np.zeros((n, env.action_dim), np.float32)), None
+    actor = Actor(env.obs_dim, env.action_dim, tuple(int(x) for x in hidden.split(",")))
+    ck = torch.load(policy, weights_only=False)
+    actor.load_state_dict(ck["actor"])
+
+    def act(obs):
+        with torch.no_grad():
+            return actor(torch.from_numpy(obs)).numpy()
+
+    return act, ck.get("state", {}).get("samples")
+
+
 def main():
     a = parse()
     torch.set_num_threads(a.threads)
@@ -49,10 +69,7 @@ def main():
     env = hsi_interphys.VecEnv(a.task, n, seed=a.seed, threads=a.threads, interaction_start=1.0,
                                interaction_clips=a.clips.split(","), tracking=True,
                                held_out=not a.training_objects, episode_s=a.seconds)
-    actor = None
-    if a.policy not in ("playback", "zero"):
-        actor = Actor(env.obs_dim, env.action_dim, tuple(int(x) for x in a.hidden.split(",")))
-        actor.load_state_dict(torch.load(a.policy, weights_only=False)["actor"])
+    act_fn, _ = controller(a.policy, env, a.hidden)
     rng = np.random.default_rng(a.seed)
     obs = env.reset()
     h0 = obs[:, 0].copy()
@@ -60,13 +77,7 @@ def main():
     succ, fell, seated = (np.zeros(n, bool) for _ in range(3))
     track, steps = np.zeros(n), np.zeros(n)
     for t in range(int(round(a.seconds * 30))):
-        if a.policy == "playback":
-            act = np.nan_to_num(env.reference_actions())
-        elif a.policy == "zero":
-            act = np.zeros((n, env.action_dim), np.float32)
-        else:
-            with torch.no_grad():
-                act = actor(torch.from_numpy(obs)).numpy()
+        act = act_fn(obs)
         act = act + a.noise * rng.standard_normal(act.shape)
         obs, _, done, trunc, _ = env.step(act.astype(np.float32))
         info = env.info()

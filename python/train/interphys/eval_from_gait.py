@@ -24,7 +24,7 @@ import torch
 
 import hsi_interphys
 
-from .networks import Actor
+from .eval_from_clip import controller
 
 
 def parse():
@@ -49,13 +49,7 @@ def evaluate(a, policy):
     env = hsi_interphys.VecEnv(a.task, n, seed=a.seed, threads=a.threads, rsi_probability=1.0,
                                distance_m=dist, tracking=True, track_gait_starts=True,
                                held_out=True, episode_s=a.seconds)
-    actor = None
-    samples = None
-    if policy not in ("playback", "zero"):
-        actor = Actor(env.obs_dim, env.action_dim, tuple(int(x) for x in a.hidden.split(",")))
-        ck = torch.load(policy, weights_only=False)
-        actor.load_state_dict(ck["actor"])
-        samples = ck.get("state", {}).get("samples")
+    act_fn, samples = controller(policy, env, a.hidden)
     obs = env.reset()
     gait = np.abs(env.reference_actions()).sum(1) > 0
     alive = np.ones(n, bool)
@@ -63,13 +57,7 @@ def evaluate(a, policy):
     up, track, tracked = np.zeros(n), np.zeros(n), np.zeros(n)
     start_d, closest = None, None
     for t in range(int(round(a.seconds * 30))):
-        if policy == "playback":
-            act = np.nan_to_num(env.reference_actions())
-        elif policy == "zero":
-            act = np.zeros((n, env.action_dim), np.float32)
-        else:
-            with torch.no_grad():
-                act = actor(torch.from_numpy(obs)).numpy()
+        act = act_fn(obs)
         obs, _, done, trunc, _ = env.step(act.astype(np.float32))
         info = env.info()
         d = info["goal_distance_m"]
