@@ -39,6 +39,10 @@ const START_MAX_LIFT_M: f32 = 0.08;
 /// (see [`EnvConfig::track_gait_starts`]).
 pub const GAIT_AIM_RAD: f32 = 0.5;
 
+/// Arrival starts ([`EnvConfig::arrival_probability`]) hold the tracking reference this long
+/// per radian the character has to turn, seconds (180 degrees in about 1.6 s).
+pub const ARRIVAL_S_PER_RAD: f32 = 0.5;
+
 /// A cycle slower than this is a loop in place (an idle), not a gait to follow, m/s.
 pub const MIN_GAIT_M_S: f32 = 0.3;
 
@@ -68,6 +72,14 @@ pub struct EnvConfig {
     /// Name prefixes of the clips such starts draw from (empty: the task's
     /// [`crate::reference::interaction_clips`]).
     pub interaction_clips: Vec<String>,
+    /// Share of the starts on the object that are arrivals instead: standing in the first
+    /// frame of sitting down (`sit_enter`), turned about the pelvis by up to
+    /// [`EnvConfig::arrival_turn_rad`] either way, the tracking reference holding that frame
+    /// ([`ARRIVAL_S_PER_RAD`]) while the character turns into it. A walk arrives facing the
+    /// seat, and no clip turns round to sit (a training aid, 0 when evaluating).
+    pub arrival_probability: f32,
+    /// The largest turn an arrival start needs, radians (0 to pi).
+    pub arrival_turn_rad: f32,
     /// Report [`task::tracking_reward`] against the continuation of the start's clip in
     /// episodes that start on the object ([`StepInfo::tracking`]; a training aid).
     pub tracking: bool,
@@ -107,6 +119,8 @@ impl EnvConfig {
             rsi_probability: 0.5,
             interaction_start_probability: 0.0,
             interaction_clips: Vec::new(),
+            arrival_probability: 0.0,
+            arrival_turn_rad: std::f32::consts::PI,
             tracking: false,
             track_gait_starts: false,
             distance_m: (1.0, 10.0),
@@ -144,6 +158,18 @@ impl EnvConfig {
             return Err(PolicyError::Config(format!(
                 "interaction_start_probability {} must lie in [0, 1]",
                 self.interaction_start_probability
+            )));
+        }
+        if !(0.0..=1.0).contains(&self.arrival_probability) {
+            return Err(PolicyError::Config(format!(
+                "arrival_probability {} must lie in [0, 1]",
+                self.arrival_probability
+            )));
+        }
+        if !(0.0..=std::f32::consts::PI).contains(&self.arrival_turn_rad) {
+            return Err(PolicyError::Config(format!(
+                "arrival_turn_rad {} must lie in [0, pi]",
+                self.arrival_turn_rad
             )));
         }
         if !(0.0..=1.0).contains(&self.rsi_probability) {
@@ -419,7 +445,8 @@ impl Env {
         }
     }
 
-    /// Puts the character on the goal in a frame of an interaction clip.
+    /// Puts the character on the goal in a frame of an interaction clip, or turned away from
+    /// its first frame (an arrival, see [`EnvConfig::arrival_probability`]).
     fn start_on_object(&mut self) {
         let (pelvis, direction) = match (self.goal, self.anchor) {
             (
@@ -438,15 +465,31 @@ impl Env {
             ) => (pelvis, h - pelvis),
             _ => return,
         };
-        let Some(placed) = self
-            .interaction
-            .sample_on_object(&mut self.rng, pelvis, direction)
-        else {
-            return;
+        let p = self.config.arrival_probability;
+        let (placed, yaw) = if p > 0.0 && self.rng.random::<f32>() < p {
+            let Some(mut placed) =
+                self.interaction
+                    .first_on_object(&mut self.rng, pelvis, direction)
+            else {
+                return;
+            };
+            let t = self.config.arrival_turn_rad;
+            let yaw = self.rng.random_range(-t..=t);
+            let hold_s = yaw.abs() * ARRIVAL_S_PER_RAD;
+            placed.hold(1 + (hold_s * crate::CONTROL_HZ as f32).round() as usize);
+            (placed, yaw)
+        } else {
+            let Some(placed) = self
+                .interaction
+                .sample_on_object(&mut self.rng, pelvis, direction)
+            else {
+                return;
+            };
+            (placed, 0.0)
         };
         let forward = Vec3::new(direction.x, 0.0, direction.z).normalize_or_zero();
-        let placed = self.clear_of_furniture(placed, forward);
-        if !self.set_placed_pose(&placed, Vec3::ZERO) {
+        let placed = self.clear_of_furniture(placed, forward, yaw);
+        if !self.set_placed_pose(&placed, Vec3::ZERO, yaw) {
             return;
         }
         self.track = Some(Track::Object(placed));
@@ -458,13 +501,18 @@ impl Env {
     /// The clips' bodies are not the humanoid's capsules, nor every seat as deep as the
     /// clip's: a start that overlaps the furniture is thrown off it by the solver. Returns
     /// `placed` moved forward (along `forward`) and up until its start is clear, or as clear
-    /// as it gets.
-    fn clear_of_furniture(&mut self, placed: ClipOnObject, forward: Vec3) -> ClipOnObject {
+    /// as it gets (the start turned by `yaw` about the pelvis).
+    fn clear_of_furniture(
+        &mut self,
+        placed: ClipOnObject,
+        forward: Vec3,
+        yaw: f32,
+    ) -> ClipOnObject {
         let mut best = (f32::INFINITY, Vec3::ZERO);
         'search: for k in 0..=START_SHIFTS {
             let mut by = forward * (k as f32 * START_SHIFT_STEP_M);
             for _ in 0..START_LIFTS {
-                if !self.set_placed_pose(&placed, by) {
+                if !self.set_placed_pose(&placed, by, yaw) {
                     break 'search;
                 }
                 let depth = self.sim.furniture_penetration_m();
@@ -485,14 +533,18 @@ impl Env {
         placed
     }
 
-    /// Poses the humanoid in the start of `placed` moved by `by`; `false` when the clip is
-    /// not among this environment's interaction clips.
-    fn set_placed_pose(&mut self, placed: &ClipOnObject, by: Vec3) -> bool {
+    /// Poses the humanoid in the start of `placed` moved by `by` and turned by `yaw` about the
+    /// pelvis; `false` when the clip is not among this environment's interaction clips.
+    fn set_placed_pose(&mut self, placed: &ClipOnObject, by: Vec3, yaw: f32) -> bool {
         let mut p = *placed;
         p.shift(by);
-        let Some(r) = p.state(&self.interaction, 0) else {
+        let Some(mut r) = p.state(&self.interaction, 0) else {
             return false;
         };
+        let turn = Quat::from_rotation_y(yaw);
+        for q in [&mut r.pose, &mut r.prev] {
+            q.rotations[0] = (turn * q.rotations[0]).normalize();
+        }
         self.sim.set_pose(&r.pose, Some((&r.prev, r.fps)));
         true
     }

@@ -178,6 +178,30 @@ impl ReferenceMotion {
         let frame = rng.random_range(1..c.poses.len());
         ClipOnObject::new(c, clip, frame, pelvis, direction)
     }
+
+    /// The first frame of a random clip that starts standing (sitting down: `sit_enter`),
+    /// placed on an object as [`ReferenceMotion::sample_on_object`] places it; `None` when no
+    /// clip starts standing.
+    pub fn first_on_object(
+        &self,
+        rng: &mut impl Rng,
+        pelvis: Vec3,
+        direction: Vec3,
+    ) -> Option<ClipOnObject> {
+        let standing: Vec<usize> = (0..self.clips.len())
+            .filter(|&i| {
+                self.clips[i]
+                    .poses
+                    .first()
+                    .is_some_and(|p| p.root_translation.y >= SEATED_PELVIS_M)
+            })
+            .collect();
+        if standing.is_empty() {
+            return None;
+        }
+        let clip = standing[rng.random_range(0..standing.len())];
+        ClipOnObject::new(&self.clips[clip], clip, 0, pelvis, direction)
+    }
 }
 
 /// A clip placed on an object: moved and turned so the clip's last seated or lying frame (the
@@ -197,6 +221,9 @@ pub struct ClipOnObject {
     stand_y: f32,
     /// Added to every frame by [`ClipOnObject::shift`].
     shift_m: Vec3,
+    /// Control steps the start frame is held, at rest, before the clip plays on
+    /// ([`ClipOnObject::hold`]).
+    hold_steps: usize,
 }
 
 impl ClipOnObject {
@@ -228,7 +255,14 @@ impl ClipOnObject {
             lift: (pelvis.y - key.root_translation.y).max(0.0),
             stand_y,
             shift_m: Vec3::ZERO,
+            hold_steps: 0,
         })
+    }
+
+    /// Holds the start frame, at rest, for `steps` control steps before the clip plays on:
+    /// time to turn into it from a start that faces elsewhere.
+    pub fn hold(&mut self, steps: usize) {
+        self.hold_steps = steps;
     }
 
     /// Moves every placed frame by `by` (world metres; clearing an overlap with the object).
@@ -253,19 +287,28 @@ impl ClipOnObject {
         q
     }
 
-    /// The placed state `steps` frames after the start frame; past the clip's end it holds
-    /// the last frame, at rest. `None` when `motion` is not the one the clip was drawn from.
+    /// The placed state `steps` frames after the start (the start frame, at rest, while it
+    /// is held); past the clip's end it holds the last frame, at rest. `None` when `motion` is
+    /// not the one the clip was drawn from.
     pub fn state(&self, motion: &ReferenceMotion, steps: usize) -> Option<ReferenceState> {
         let c = motion.clips.get(self.clip)?;
         let last = c.poses.len().checked_sub(1)?;
-        continued_state(c, self.start_frame + steps, false, |f| {
-            Some(self.place(c.poses[f.min(last)]))
-        })
+        let place = |f: usize| Some(self.place(c.poses[f.min(last)]));
+        if self.hold_steps > 0 && steps <= self.hold_steps {
+            let pose = place(self.start_frame)?;
+            return Some(ReferenceState {
+                pose,
+                prev: pose,
+                fps: c.fps,
+            });
+        }
+        continued_state(c, self.start_frame + steps - self.hold_steps, false, place)
     }
 }
 
 /// The state at frame `f` of `c` placed by `frame` (which clamps or wraps `f`): past the end
-/// of a clip that does not loop, the last frame at rest (no velocity).
+/// of a clip that does not loop, the last frame at rest (no velocity); its first frame at
+/// rest too.
 fn continued_state(
     c: &ReferenceClip,
     f: usize,
@@ -273,7 +316,7 @@ fn continued_state(
     frame: impl Fn(usize) -> Option<PhysPose>,
 ) -> Option<ReferenceState> {
     let held = !loops && f >= c.poses.len();
-    let prev = if held { f } else { f.checked_sub(1)? };
+    let prev = if held { f } else { f.saturating_sub(1) };
     Some(ReferenceState {
         pose: frame(f)?,
         prev: frame(prev)?,

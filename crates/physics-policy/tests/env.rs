@@ -388,3 +388,65 @@ fn gait_starts_face_the_object_and_track_the_walk_until_near_it() {
     let e = Env::new(c, r).unwrap();
     assert!(!e.reference_action(&mut [0.0; DOF_COUNT]));
 }
+
+#[test]
+fn arrival_starts_stand_turned_away_and_hold_the_reference_while_turning() {
+    use hsi_physics_policy::env::ARRIVAL_S_PER_RAD;
+    use hsi_physics_policy::state::heading;
+    let r = shipped();
+    let config = |seed, turn| {
+        let mut c = EnvConfig::new(TaskKind::Sit, seed);
+        c.interaction_start_probability = 1.0;
+        c.interaction_clips = vec!["sit_enter".into()];
+        c.arrival_probability = 1.0;
+        c.arrival_turn_rad = turn;
+        c.tracking = true;
+        c.early_termination = false;
+        c
+    };
+    let mut turned = 0;
+    for seed in 0..12 {
+        let straight = Env::new(config(seed, 0.0), r.clone()).unwrap();
+        let mut e = Env::new(config(seed, std::f32::consts::PI), r.clone()).unwrap();
+        assert!(e.started_on_object());
+        assert!(e.states().position[0].y > 0.75, "{seed}: not standing");
+        // The same draw, turned: the heading differs (and the start may have moved forward
+        // to clear the seat, by up to 8 steps of 4 cm).
+        let d = straight.states().position[0] - e.states().position[0];
+        assert!(
+            Vec3::new(d.x, 0.0, d.z).length() < 0.33,
+            "{seed}: moved by {d}"
+        );
+        let off = heading(e.states().rotation[0]) - heading(straight.states().rotation[0]);
+        let off = off.sin().atan2(off.cos()).abs();
+        turned += usize::from(off > 1.0);
+        // The reference holds the first frame for the turn, then sits down.
+        let mut obs = vec![0.0; e.obs_dim()];
+        let mut amp = vec![0.0; 114];
+        let (mut first, mut a) = ([0.0; DOF_COUNT], [0.0; DOF_COUNT]);
+        assert!(e.reference_action(&mut first));
+        let mut held = 0;
+        for _ in 0..90 {
+            e.step(&[0.0; DOF_COUNT], &mut obs, &mut amp).unwrap();
+            assert!(e.reference_action(&mut a));
+            if a != first {
+                break;
+            }
+            held += 1;
+        }
+        let want = 1.0 + (off * ARRIVAL_S_PER_RAD * 30.0).round();
+        assert!(
+            (held as f32 - want).abs() <= 1.5,
+            "{seed}: held {held} steps for a turn of {off} rad (want {want})"
+        );
+    }
+    assert!(
+        turned >= 4,
+        "only {turned} of 12 arrivals turned by over 1 rad"
+    );
+    // Off by default: starts on the object come from the clip as before.
+    assert_eq!(EnvConfig::new(TaskKind::Sit, 0).arrival_probability, 0.0);
+    let mut c = config(0, 1.0);
+    c.arrival_turn_rad = 4.0;
+    assert!(Env::new(c, r).is_err());
+}

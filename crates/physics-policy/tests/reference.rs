@@ -66,3 +66,31 @@ fn a_cycle_continues_past_its_end_without_a_jump() {
     }
     assert!(cycles >= 5, "only {cycles} of 40 starts in a walk");
 }
+
+#[test]
+fn a_held_first_frame_stays_at_rest_then_the_clip_plays_on() {
+    let r = ReferenceMotion::shipped()
+        .unwrap()
+        .only(&["sit_enter", "sit_idle"]);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let (pelvis, facing) = (Vec3::new(2.0, 0.5, 1.0), Vec3::new(0.0, 0.0, -1.0));
+    for _ in 0..8 {
+        let mut placed = r.first_on_object(&mut rng, pelvis, facing).unwrap();
+        // Only clips that start standing: sit_idle starts seated.
+        assert_eq!(r.clips[placed.clip].name, "sit_enter");
+        assert_eq!(placed.start_frame, 0);
+        let unheld = placed.state(&r, 1).unwrap();
+        placed.hold(12);
+        let s0 = placed.state(&r, 0).unwrap();
+        assert!(s0.pose.root_translation.y > 0.75, "not standing");
+        for t in 0..=12 {
+            let s = placed.state(&r, t).unwrap();
+            assert_eq!(s.pose, s0.pose, "step {t} moved while held");
+            assert_eq!(s.prev, s.pose, "step {t} is not at rest");
+        }
+        // Then frame 1 after frame 0, as without the hold one step after the start.
+        assert_eq!(placed.state(&r, 13).unwrap(), unheld);
+    }
+    let seated = ReferenceMotion::shipped().unwrap().only(&["sit_idle"]);
+    assert!(seated.first_on_object(&mut rng, pelvis, facing).is_none());
+}

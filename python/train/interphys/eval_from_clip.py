@@ -15,6 +15,7 @@ time is up), `fell` and the mean tracking reward. `--json` prints them as JSON.
 
 import argparse
 import json
+import math
 
 import numpy as np
 import torch
@@ -35,6 +36,10 @@ def parse():
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--seconds", type=float, default=10.0)
     p.add_argument("--noise", type=float, default=0.0)
+    p.add_argument("--arrival", type=float, default=0.0,
+                   help="share of arrival starts (sit_enter's first frame turned away by up to"
+                        " --arrival-turn; see train.py --arrival)")
+    p.add_argument("--arrival-turn", type=float, default=3.14159)
     p.add_argument("--training-objects", action="store_true", help="use the training objects, not the held-out ones")
     p.add_argument("--hidden", default="512,256")
     p.add_argument("--threads", type=int, default=2)
@@ -68,7 +73,8 @@ def main():
     n = a.trials
     env = hsi_interphys.VecEnv(a.task, n, seed=a.seed, threads=a.threads, interaction_start=1.0,
                                interaction_clips=a.clips.split(","), tracking=True,
-                               held_out=not a.training_objects, episode_s=a.seconds)
+                               held_out=not a.training_objects, episode_s=a.seconds,
+                               arrival=a.arrival, arrival_turn_rad=min(a.arrival_turn, math.pi))
     act_fn, _ = controller(a.policy, env, a.hidden)
     rng = np.random.default_rng(a.seed)
     obs = env.reset()
@@ -89,6 +95,7 @@ def main():
         alive &= ~done
     seated |= alive & info["success"]
     out = {"policy": a.policy, "clips": a.clips, "trials": n, "seed": a.seed, "noise": a.noise,
+           "arrival": a.arrival, "arrival_turn_rad": a.arrival_turn,
            "held_out": not a.training_objects, "seconds": a.seconds, "starts": {}}
     for name, lo, hi in BINS:
         m = (h0 >= lo) & (h0 < hi)
@@ -99,7 +106,8 @@ def main():
     if a.json:
         print(json.dumps(out, indent=1))
         return
-    print(f"{a.policy}: {n} starts in {a.clips}, seed {a.seed}, noise {a.noise}")
+    print(f"{a.policy}: {n} starts in {a.clips}, seed {a.seed}, noise {a.noise},"
+          f" arrivals {a.arrival:.0%} (turn up to {a.arrival_turn:.2f} rad)")
     print(f"{'start':<10} {'trials':>6} {'success':>8} {'seated at end':>14} {'fell':>6} {'tracking':>9}")
     for name, r in out["starts"].items():
         print(f"{name:<10} {r['trials']:>6} {r['success_rate']:>8.1%} {r['seated_at_end']:>14.1%} {r['fell']:>6.1%}"

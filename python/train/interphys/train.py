@@ -24,6 +24,7 @@ resumed curriculum continues from it.
 import argparse
 import csv
 import json
+import math
 import os
 import time
 
@@ -92,6 +93,13 @@ def parse():
                    help="with --w-track: episodes that start in a walk frame face the object and are"
                         " paid for following the walk cycle until it reaches the object (Rust's"
                         " EnvConfig::track_gait_starts)")
+    p.add_argument("--arrival", type=float, default=0.0,
+                   help="share of the --interaction-start episodes that are arrivals instead: standing"
+                        " in sit_enter's first frame turned away by up to --arrival-turn, the tracking"
+                        " reference holding that frame while the character turns into it (Rust's"
+                        " EnvConfig::arrival_probability)")
+    p.add_argument("--arrival-turn", type=float, default=3.14159,
+                   help="largest turn of an arrival start, radians (0 to pi)")
     p.add_argument("--rsi", type=float, default=0.5,
                    help="share of ordinary episodes that start in a frame of the idle and walk clips"
                         " (else standing in the rest pose)")
@@ -131,7 +139,8 @@ def main():
                                interaction_start=a.interaction_start,
                                interaction_clips=[c for c in a.interaction_clips.split(",") if c] or None,
                                tracking=a.w_track > 0, track_gait_starts=a.track_gaits,
-                               rsi_probability=a.rsi)
+                               rsi_probability=a.rsi, arrival=a.arrival,
+                               arrival_turn_rad=min(a.arrival_turn, math.pi))
     hidden = tuple(int(x) for x in a.hidden.split(","))
     actor = Actor(env.obs_dim, env.action_dim, hidden, a.log_std)
     critic = Critic(env.obs_dim, hidden)
