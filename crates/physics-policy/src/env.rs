@@ -466,27 +466,24 @@ impl Env {
             _ => return,
         };
         let p = self.config.arrival_probability;
-        let (placed, yaw) = if p > 0.0 && self.rng.random::<f32>() < p {
-            let Some(mut placed) =
-                self.interaction
-                    .first_on_object(&mut self.rng, pelvis, direction)
-            else {
-                return;
-            };
+        let arrival = p > 0.0 && self.rng.random::<f32>() < p;
+        let placed = if arrival {
+            self.interaction
+                .first_on_object(&mut self.rng, pelvis, direction)
+        } else {
+            self.interaction
+                .sample_on_object(&mut self.rng, pelvis, direction)
+        };
+        let Some(mut placed) = placed else {
+            return;
+        };
+        let mut yaw = 0.0;
+        if arrival {
             let t = self.config.arrival_turn_rad;
-            let yaw = self.rng.random_range(-t..=t);
+            yaw = self.rng.random_range(-t..=t);
             let hold_s = yaw.abs() * ARRIVAL_S_PER_RAD;
             placed.hold(1 + (hold_s * crate::CONTROL_HZ as f32).round() as usize);
-            (placed, yaw)
-        } else {
-            let Some(placed) = self
-                .interaction
-                .sample_on_object(&mut self.rng, pelvis, direction)
-            else {
-                return;
-            };
-            (placed, 0.0)
-        };
+        }
         let forward = Vec3::new(direction.x, 0.0, direction.z).normalize_or_zero();
         let placed = self.clear_of_furniture(placed, forward, yaw);
         if !self.set_placed_pose(&placed, Vec3::ZERO, yaw) {

@@ -434,7 +434,7 @@ fn arrival_starts_stand_turned_away_and_hold_the_reference_while_turning() {
             }
             held += 1;
         }
-        let want = 1.0 + (off * ARRIVAL_S_PER_RAD * 30.0).round();
+        let want = 1.0 + (off * ARRIVAL_S_PER_RAD * hsi_physics_policy::CONTROL_HZ as f32).round();
         assert!(
             (held as f32 - want).abs() <= 1.5,
             "{seed}: held {held} steps for a turn of {off} rad (want {want})"
