@@ -62,6 +62,12 @@ pub struct InterphysArgs {
     /// task. `zero` runs the zero action (a baseline).
     #[arg(long)]
     pub policy: Option<PathBuf>,
+    /// Objects farther than this from the pelvis (metres) are observed at this distance in
+    /// their true direction, so a policy trained on near objects walks on towards far ones;
+    /// default: the policy card's `observe_within_m` (none: objects as they are; `inf` turns it
+    /// off).
+    #[arg(long)]
+    pub observe_within: Option<f32>,
     /// Stepping threads (0: one per core).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
@@ -102,7 +108,6 @@ pub fn run(a: InterphysArgs) -> Result<ExitCode> {
         }
         ObjectSource::Assets(user_objects(Path::new(&a.objects), a.scale_cm)?)
     };
-    config.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
     let (mut policy, policy_name): (Box<dyn Policy>, String) = match a.policy.as_deref() {
         Some(p) if p == Path::new("zero") => {
             (Box::new(ZeroPolicy(task.obs_dim())), "zero action".into())
@@ -123,6 +128,8 @@ pub fn run(a: InterphysArgs) -> Result<ExitCode> {
             (Box::new(p), dir.display().to_string())
         }
     };
+    config.observe_within_m = a.observe_within.unwrap_or(policy.observe_within_m());
+    config.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
     let reference = Arc::new(ReferenceMotion::shipped().map_err(|e| anyhow::anyhow!("{e}"))?);
     let bar = indicatif::ProgressBar::new(a.trials as u64);
     bar.set_style(

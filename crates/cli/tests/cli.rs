@@ -867,6 +867,8 @@ fn eval_interphys_reports_the_table_keys() {
         "zero",
         "--distance",
         "1.5,2",
+        "--observe-within",
+        "1.5",
         "--json",
     ]);
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
@@ -890,6 +892,7 @@ fn eval_interphys_reports_the_table_keys() {
     let up = v["mean_episode_s"].as_f64().unwrap();
     assert!(up > 0.0 && up < 20.0, "{up}");
     assert_eq!(v["distance_m"], serde_json::json!([1.5, 2.0]));
+    assert_eq!(v["observe_within_m"], 1.5);
 }
 
 #[test]
@@ -921,7 +924,14 @@ fn eval_interphys_rejects_bad_policies_and_objects() {
     ]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("carry"));
-    for (bad, says) in [("4,1", "distance_m"), ("1", "LO,HI"), ("a,b", "LO,HI")] {
+    for (arg, says) in [
+        ("--distance=4,1", "distance_m"),
+        ("--distance=1", "LO,HI"),
+        ("--distance=a,b", "LO,HI"),
+        ("--observe-within=0", "observe_within_m"),
+        ("--observe-within=-2", "observe_within_m"),
+        ("--observe-within=NaN", "observe_within_m"),
+    ] {
         let out = hsi(&[
             "eval",
             "interphys",
@@ -929,12 +939,11 @@ fn eval_interphys_rejects_bad_policies_and_objects() {
             "2",
             "--policy",
             "zero",
-            "--distance",
-            bad,
+            arg,
         ]);
-        assert!(!out.status.success(), "{bad}");
+        assert!(!out.status.success(), "{arg}");
         let err = String::from_utf8_lossy(&out.stderr);
-        assert!(err.contains(says), "{bad}: {err}");
+        assert!(err.contains(says), "{arg}: {err}");
     }
 }
 

@@ -117,6 +117,7 @@ impl PhysicsCharacter {
             &self.states,
             self.object,
             &self.goal,
+            self.policy.observe_within_m(),
             &mut self.obs,
         );
         self.policy.act(&self.obs, 1, &mut self.action)?;

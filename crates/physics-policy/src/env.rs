@@ -10,7 +10,7 @@ use crate::reference::{
     ClipAtStart, ClipOnObject, ReferenceMotion, ReferenceState, kinematic_states,
 };
 use crate::sim::{BodyStates, HumanoidSim, SimConfig};
-use crate::state::{CHAR_OBJ_OBS, CHAR_OBS, character_features, object_features};
+use crate::state::{CHAR_OBJ_OBS, CHAR_OBS, character_features, object_features, shift_within};
 use crate::task::{self, Goal, TaskKind};
 use glam::{Quat, Vec3};
 use hsi_core::anchor::{Anchor, AnchorKind};
@@ -92,6 +92,11 @@ pub struct EnvConfig {
     pub track_gait_starts: bool,
     /// Object distance from the character's start, metres.
     pub distance_m: (f32, f32),
+    /// Objects and carry targets farther than this from the pelvis are observed at this
+    /// distance in their true direction ([`crate::state::shift_within`]; infinite: as they
+    /// are). A policy's card names the range it was trained for
+    /// ([`crate::policy::PolicyCard::observe_within_m`]).
+    pub observe_within_m: f32,
     /// Uniform furniture scale.
     pub scale: (f32, f32),
     /// Box size factor per axis, of [`BOX_BASE_M`].
@@ -124,6 +129,7 @@ impl EnvConfig {
             tracking: false,
             track_gait_starts: false,
             distance_m: (1.0, 10.0),
+            observe_within_m: f32::INFINITY,
             scale: (0.8, 1.2),
             box_scale: (0.5, 1.5),
             box_mass_kg: (5.0, 26.0),
@@ -145,6 +151,12 @@ impl EnvConfig {
             Ok(())
         };
         range("distance_m", self.distance_m, 0.0)?;
+        if self.observe_within_m.is_nan() || self.observe_within_m <= 0.0 {
+            return Err(PolicyError::Config(format!(
+                "observe_within_m {} must be positive (infinite: objects observed as they are)",
+                self.observe_within_m
+            )));
+        }
         range("scale", self.scale, 0.05)?;
         range("box_scale", self.box_scale, 0.05)?;
         range("box_mass_kg", self.box_mass_kg, 0.1)?;
@@ -331,6 +343,12 @@ impl Env {
 
     pub fn goal(&self) -> &Goal {
         &self.goal
+    }
+
+    /// Position and rotation of the object the observation describes (furniture's box
+    /// centre, or the carried box).
+    pub fn object(&self) -> (Vec3, Quat) {
+        self.object
     }
 
     /// This episode started on the object (see [`EnvConfig::interaction_start_probability`]).
@@ -819,58 +837,79 @@ impl Env {
     /// Character and object features (the first 114 observation entries, and the
     /// discriminator's per-step features).
     pub fn features(&self, out: &mut [f32]) {
-        character_features(&self.sim.spec, &self.states, &mut out[..CHAR_OBS]);
-        object_features(
+        write_features(
+            &self.sim,
             &self.states,
-            self.object.0,
-            self.object.1,
-            &mut out[CHAR_OBS..CHAR_OBJ_OBS],
+            self.object,
+            self.config.observe_within_m,
+            out,
         );
     }
 
     /// The full observation of the current state.
     pub fn observe(&self, out: &mut [f32]) {
-        self.features(&mut out[..CHAR_OBJ_OBS]);
-        let (size, mass) = self
-            .sim
-            .box_state()
-            .map_or((Vec3::ZERO, 0.0), |b| (b.size_m, b.mass_kg));
-        task::goal_features(
+        write_observation(
             self.config.task,
-            &self.goal,
+            &self.sim,
             &self.states,
-            size,
-            mass,
-            &mut out[CHAR_OBJ_OBS..],
+            self.object,
+            &self.goal,
+            self.config.observe_within_m,
+            out,
         );
     }
 }
 
-/// Character and object features (114) of `states` with the object at `object`.
+/// Character and object features (114) of `states` with the object at `object`, perceived
+/// within `observe_within_m` of the pelvis ([`crate::state::shift_within`]).
 pub fn write_features(
     sim: &HumanoidSim,
     states: &BodyStates,
     object: (Vec3, Quat),
+    observe_within_m: f32,
     out: &mut [f32],
 ) {
     character_features(&sim.spec, states, &mut out[..CHAR_OBS]);
-    object_features(states, object.0, object.1, &mut out[CHAR_OBS..CHAR_OBJ_OBS]);
+    let shift = shift_within(states, object.0, observe_within_m);
+    object_features(
+        states,
+        object.0 + shift,
+        object.1,
+        &mut out[CHAR_OBS..CHAR_OBJ_OBS],
+    );
 }
 
-/// The policy's observation: features, then the goal of `task` (see [`crate::state`]).
+/// The policy's observation: features, then the goal of `task` (see [`crate::state`]), with
+/// objects and targets perceived within `observe_within_m` of the pelvis.
 pub fn write_observation(
     task: TaskKind,
     sim: &HumanoidSim,
     states: &BodyStates,
     object: (Vec3, Quat),
     goal: &Goal,
+    observe_within_m: f32,
     out: &mut [f32],
 ) {
-    write_features(sim, states, object, &mut out[..CHAR_OBJ_OBS]);
-    let (size, mass) = sim
+    write_features(
+        sim,
+        states,
+        object,
+        observe_within_m,
+        &mut out[..CHAR_OBJ_OBS],
+    );
+    let carried = sim
         .box_state()
         .map_or((Vec3::ZERO, 0.0), |b| (b.size_m, b.mass_kg));
-    task::goal_features(task, goal, states, size, mass, &mut out[CHAR_OBJ_OBS..]);
+    let shift = shift_within(states, object.0, observe_within_m);
+    task::goal_features(
+        task,
+        goal,
+        states,
+        carried,
+        shift,
+        observe_within_m,
+        &mut out[CHAR_OBJ_OBS..],
+    );
 }
 
 /// SplitMix64 of a seed and a counter.

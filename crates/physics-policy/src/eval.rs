@@ -8,6 +8,7 @@ use crate::humanoid::DOF_COUNT;
 use crate::policy::Policy;
 use crate::reference::ReferenceMotion;
 use crate::vec_env::VecEnv;
+use glam::Vec3;
 use serde::Serialize;
 use std::sync::Arc;
 
@@ -25,6 +26,9 @@ pub struct Trial {
     pub fell: bool,
     /// How long the trial ran: the time of the fall, or the time limit.
     pub episode_s: f32,
+    /// Horizontal distance from the pelvis to the object (furniture box centre, or the box) at
+    /// the start: success against distance, from `hsi eval interphys --output`.
+    pub start_distance_m: f32,
 }
 
 /// The report (`hsi eval interphys --json` prints it).
@@ -37,6 +41,8 @@ pub struct EvalReport {
     pub objects: String,
     /// Range of the object's distance from the character's start, metres.
     pub distance_m: (f32, f32),
+    /// Objects observed within this range ([`EnvConfig::observe_within_m`]; none: as they are).
+    pub observe_within_m: Option<f32>,
     pub success_rate: f64,
     /// Mean time to the first success over successful trials, seconds.
     pub execution_time_s: Option<f64>,
@@ -74,6 +80,14 @@ pub fn evaluate(
         c.seed = mix(config.seed, chunk);
         chunk += 1;
         let mut v = VecEnv::new(&c, n, threads, reference.clone())?;
+        let start: Vec<f32> = v
+            .envs()
+            .iter()
+            .map(|e| {
+                let d = e.object().0 - e.states().position[0];
+                Vec3::new(d.x, 0.0, d.z).length()
+            })
+            .collect();
         let mut done: Vec<Option<Trial>> = vec![None; n];
         let mut actions = vec![0.0f32; n * DOF_COUNT];
         while done.iter().any(Option::is_none) {
@@ -88,6 +102,7 @@ pub fn evaluate(
                         final_distance_m: info.goal_distance_m,
                         fell: !info.truncated,
                         episode_s: info.episode_s,
+                        start_distance_m: start[i],
                     });
                 }
             }
@@ -113,6 +128,7 @@ pub fn evaluate(
             crate::objects::ObjectSource::Assets(a) => format!("{} meshes", a.len()),
         },
         distance_m: config.distance_m,
+        observe_within_m: Some(config.observe_within_m).filter(|m| m.is_finite()),
         success_rate: ok.len() as f64 / n,
         execution_time_s: mean(
             ok.iter()

@@ -15,6 +15,11 @@ pub trait Policy {
     fn obs_dim(&self) -> usize;
     /// Writes `batch x 28` actions for `batch x obs_dim` observations.
     fn act(&mut self, obs: &[f32], batch: usize, actions: &mut [f32]) -> Result<()>;
+    /// The range its objects are observed within ([`crate::EnvConfig::observe_within_m`]);
+    /// infinite unless its card says otherwise.
+    fn observe_within_m(&self) -> f32 {
+        f32::INFINITY
+    }
 }
 
 /// The zero action (AMP's mid-range PD targets): a baseline and a test double.
@@ -37,6 +42,10 @@ pub struct PolicyCard {
     pub obs_dim: usize,
     #[serde(default)]
     pub action_dim: Option<usize>,
+    /// Objects farther than this (metres) are observed at this distance
+    /// ([`crate::state::shift_within`]); absent: observed as they are.
+    #[serde(default)]
+    pub observe_within_m: Option<f32>,
 }
 
 /// An exported policy.
@@ -44,6 +53,7 @@ pub struct OnnxPolicy {
     session: Session,
     path: PathBuf,
     obs_dim: usize,
+    observe_within_m: f32,
     pub task: TaskKind,
 }
 
@@ -75,6 +85,13 @@ impl OnnxPolicy {
                 ),
             ));
         }
+        let observe_within_m = card.observe_within_m.unwrap_or(f32::INFINITY);
+        if observe_within_m.is_nan() || observe_within_m <= 0.0 {
+            return Err(model_err(
+                &card_path,
+                format!("observe_within_m {observe_within_m} must be positive"),
+            ));
+        }
         let path = dir.join("policy.onnx");
         if !path.is_file() {
             return Err(model_err(&path, "no such file"));
@@ -88,6 +105,7 @@ impl OnnxPolicy {
             session,
             path,
             obs_dim,
+            observe_within_m,
             task,
         };
         // One probe: the output must be [1, 28] and finite on zeros.
@@ -126,6 +144,10 @@ impl Policy for OnnxPolicy {
             &mut actions[..batch * DOF_COUNT],
         )
         .map_err(|e| model_err(&self.path, e))
+    }
+
+    fn observe_within_m(&self) -> f32 {
+        self.observe_within_m
     }
 }
 

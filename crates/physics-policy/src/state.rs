@@ -107,6 +107,20 @@ pub fn object_features(s: &BodyStates, position: Vec3, rotation: Quat, out: &mut
     six_d(hinv * rotation, &mut out[3..9]);
 }
 
+/// The horizontal shift that brings `p` to `max_m` from the pelvis when it lies farther, zero
+/// otherwise (and for an infinite `max_m`). A policy trained on objects a few metres away met
+/// farther ones with inputs it had never seen and fell within 1-2 s; shifted, it perceives a far
+/// object at `max_m` in its true direction and walks on until the real one is in range.
+pub fn shift_within(s: &BodyStates, p: Vec3, max_m: f32) -> Vec3 {
+    let d = Vec3::new(p.x - s.position[0].x, 0.0, p.z - s.position[0].z);
+    let len = d.length();
+    if len > max_m {
+        d * (max_m / len - 1.0)
+    } else {
+        Vec3::ZERO
+    }
+}
+
 /// A world point in the character's heading frame, relative to the pelvis.
 pub fn local_point(s: &BodyStates, p: Vec3) -> Vec3 {
     heading_inverse(s.rotation[0]) * (p - s.position[0])

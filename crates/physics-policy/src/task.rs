@@ -100,6 +100,28 @@ pub enum Goal {
     Carry { target: Vec3 },
 }
 
+impl Goal {
+    /// The goal with every point moved by `by` (an object that moved with its targets).
+    pub fn translated(mut self, by: Vec3) -> Goal {
+        match &mut self {
+            Goal::Furniture {
+                center,
+                pelvis,
+                head,
+                ..
+            } => {
+                *center += by;
+                *pelvis += by;
+                if let Some(h) = head {
+                    *h += by;
+                }
+            }
+            Goal::Carry { target } => *target += by,
+        }
+        self
+    }
+}
+
 /// Pelvis body origin above a seat surface when seated (thigh capsule radius and flesh).
 pub const PELVIS_OVER_SEAT_M: f32 = 0.08;
 /// Pelvis origin and head centre above a mattress when lying on the back.
@@ -275,16 +297,22 @@ pub fn has_fallen(s: &BodyStates) -> bool {
         .any(|b| s.com[b].y < FALL_HEIGHT_M)
 }
 
-/// Writes the goal features of `goal` for `task` into `out[..task.goal_dim()]`.
+/// Writes the goal features of `goal` for `task` into `out[..task.goal_dim()]`; `carried` is
+/// the box's size and mass (carry tasks). A furniture
+/// goal's points move by `object_shift` with the object they belong to; a carry target is
+/// brought within `observe_within_m` on its own (see [`crate::state::shift_within`]).
 pub fn goal_features(
     task: TaskKind,
     goal: &Goal,
     s: &BodyStates,
-    box_size: Vec3,
-    box_mass_kg: f32,
+    carried: (Vec3, f32),
+    object_shift: Vec3,
+    observe_within_m: f32,
     out: &mut [f32],
 ) {
+    let (box_size, box_mass_kg) = carried;
     let mut put = |i: usize, v: Vec3| out[i..i + 3].copy_from_slice(&v.to_array());
+    let seen = |p: Vec3| local_point(s, p + object_shift);
     match (*goal, task) {
         (
             Goal::Furniture {
@@ -296,18 +324,19 @@ pub fn goal_features(
             },
             _,
         ) => {
-            put(0, local_point(s, pelvis));
+            put(0, seen(pelvis));
             let mut o = 3;
             if task == TaskKind::Lie {
-                put(3, local_point(s, head.unwrap_or(pelvis)));
+                put(3, seen(head.unwrap_or(pelvis)));
                 o = 6;
             }
             for (k, c) in box_corners(center, size, rotation).iter().enumerate() {
-                put(o + 3 * k, local_point(s, *c));
+                put(o + 3 * k, seen(*c));
             }
         }
         (Goal::Carry { target }, _) => {
-            put(0, local_point(s, target));
+            let t = target + crate::state::shift_within(s, target, observe_within_m);
+            put(0, local_point(s, t));
             put(3, box_size);
             if task == TaskKind::CarryWeights {
                 out[6] = box_mass_kg / 26.0;

@@ -3,10 +3,12 @@
 #![allow(clippy::unwrap_used)]
 
 use glam::Vec3;
+use hsi_physics_policy::env::write_observation;
 use hsi_physics_policy::humanoid::{DOF_COUNT, HumanoidSpec};
 use hsi_physics_policy::reference::{ReferenceMotion, kinematic_states};
 use hsi_physics_policy::sim::{BodyStates, HumanoidSim, SimConfig};
-use hsi_physics_policy::state::{CHAR_OBS, character_features};
+use hsi_physics_policy::state::{CHAR_OBS, OFFSET_OBJECT, character_features};
+use hsi_physics_policy::task::Goal;
 use hsi_physics_policy::{Env, EnvConfig, TaskKind, VecEnv};
 use rand::{Rng, SeedableRng};
 use std::sync::Arc;
@@ -147,6 +149,86 @@ fn nan_actions_do_not_poison_the_simulation() {
     for _ in 0..30 {
         v.step(&vec![f32::NAN; 2 * DOF_COUNT]).unwrap();
         assert!(v.obs.iter().all(|x| x.is_finite()));
+    }
+}
+
+#[test]
+fn far_objects_are_observed_at_the_range_in_their_direction() {
+    let r = shipped();
+    let within = 4.0;
+    for task in [TaskKind::Sit, TaskKind::Lie, TaskKind::Carry] {
+        for seed in 0..4 {
+            let mut c = EnvConfig::new(task, seed);
+            c.distance_m = (6.0, 10.0);
+            c.observe_within_m = within;
+            let e = Env::new(c, r.clone()).unwrap();
+            let n = task.obs_dim();
+            let (mut got, mut want) = (vec![0.0; n], vec![0.0; n]);
+            e.observe(&mut got);
+            // The same state with the object (and every goal point of furniture) moved to
+            // `within` of the pelvis along the horizontal line to it, observed as it is.
+            let pelvis = e.states().position[0];
+            let (at, rot) = e.object();
+            let to = Vec3::new(at.x - pelvis.x, 0.0, at.z - pelvis.z);
+            assert!(to.length() > within + 1.0, "{task:?} {seed}: {to}");
+            let by = to.normalize() * within - to;
+            let goal = match *e.goal() {
+                Goal::Carry { target } => {
+                    let t = Vec3::new(target.x - pelvis.x, 0.0, target.z - pelvis.z);
+                    let t_by = if t.length() > within {
+                        t.normalize() * within - t
+                    } else {
+                        Vec3::ZERO
+                    };
+                    Goal::Carry {
+                        target: target + t_by,
+                    }
+                }
+                g => g.translated(by),
+            };
+            write_observation(
+                task,
+                e.sim(),
+                e.states(),
+                (at + by, rot),
+                &goal,
+                f32::INFINITY,
+                &mut want,
+            );
+            for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+                assert!((g - w).abs() < 1e-4, "{task:?} {seed}: obs[{i}] {g} vs {w}");
+            }
+            let seen = Vec3::new(got[OFFSET_OBJECT], 0.0, got[OFFSET_OBJECT + 2]).length();
+            assert!((seen - within).abs() < 1e-4, "{seen}");
+            // Observed as it is: the object is where it stands.
+            let mut raw = vec![0.0; n];
+            write_observation(
+                task,
+                e.sim(),
+                e.states(),
+                (at, rot),
+                e.goal(),
+                f32::INFINITY,
+                &mut raw,
+            );
+            let seen = Vec3::new(raw[OFFSET_OBJECT], 0.0, raw[OFFSET_OBJECT + 2]).length();
+            assert!(seen > within + 1.0, "{seen}");
+        }
+    }
+    // Nearer objects are observed unchanged, and the range must be positive.
+    let mut c = EnvConfig::new(TaskKind::Sit, 0);
+    c.distance_m = (1.0, 2.0);
+    let plain = Env::new(c.clone(), r.clone()).unwrap();
+    c.observe_within_m = within;
+    let ranged = Env::new(c.clone(), r.clone()).unwrap();
+    let n = TaskKind::Sit.obs_dim();
+    let (mut a, mut b) = (vec![0.0; n], vec![0.0; n]);
+    plain.observe(&mut a);
+    ranged.observe(&mut b);
+    assert_eq!(a, b);
+    for bad in [0.0, -1.0, f32::NAN] {
+        c.observe_within_m = bad;
+        assert!(Env::new(c.clone(), r.clone()).is_err(), "{bad}");
     }
 }
 

@@ -45,6 +45,13 @@ fn missing_or_wrong_cards_are_named() {
     .unwrap();
     let e = OnnxPolicy::load(&d, 1).err().unwrap().to_string();
     assert!(e.contains("policy.onnx"), "{e}");
+    std::fs::write(
+        d.join("model_card.json"),
+        r#"{"task": "sit", "obs_dim": 141, "observe_within_m": -1}"#,
+    )
+    .unwrap();
+    let e = OnnxPolicy::load(&d, 1).err().unwrap().to_string();
+    assert!(e.contains("observe_within_m -1"), "{e}");
     std::fs::write(d.join("model_card.json"), "not json").unwrap();
     assert!(OnnxPolicy::load(&d, 1).is_err());
 }
@@ -64,6 +71,17 @@ fn evaluation_counts_every_trial_once() {
     assert_eq!(report.success_rate, 0.0);
     assert_eq!(report.precision_cm, None);
     assert!(report.fall_rate > 0.99);
+    // Start distances follow the configured range (the box centre sits within the object's
+    // extent of where it was placed).
+    for t in &trials {
+        let (lo, hi) = c.distance_m;
+        assert!(
+            t.start_distance_m > lo - 1.5 && t.start_distance_m < hi + 1.5,
+            "{}",
+            t.start_distance_m
+        );
+    }
+    assert!(report.observe_within_m.is_none());
     let (again, _) = evaluate(&c, &mut p, 6, 2, r, &mut |_, _| {}).unwrap();
     assert_eq!(
         report.final_distance_cm, again.final_distance_cm,

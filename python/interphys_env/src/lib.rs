@@ -29,7 +29,7 @@ struct VecEnv {
 #[pymethods]
 impl VecEnv {
     #[new]
-    #[pyo3(signature = (task, num_envs, seed=0, threads=0, perturb=false, held_out=false, rsi_probability=0.5, episode_s=None, distance_m=None, interaction_start=0.0, interaction_clips=None, tracking=false, track_gait_starts=false, arrival=0.0, arrival_turn_rad=std::f32::consts::PI))]
+    #[pyo3(signature = (task, num_envs, seed=0, threads=0, perturb=false, held_out=false, rsi_probability=0.5, episode_s=None, distance_m=None, interaction_start=0.0, interaction_clips=None, tracking=false, track_gait_starts=false, arrival=0.0, arrival_turn_rad=std::f32::consts::PI, observe_within_m=f32::INFINITY))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         task: &str,
@@ -47,6 +47,7 @@ impl VecEnv {
         track_gait_starts: bool,
         arrival: f32,
         arrival_turn_rad: f32,
+        observe_within_m: f32,
     ) -> PyResult<VecEnv> {
         let kind = TaskKind::parse(task).ok_or_else(|| {
             err(format!(
@@ -62,6 +63,7 @@ impl VecEnv {
         c.track_gait_starts = track_gait_starts;
         c.arrival_probability = arrival;
         c.arrival_turn_rad = arrival_turn_rad;
+        c.observe_within_m = observe_within_m;
         c.objects = hsi_physics_policy::objects::ObjectSource::Procedural { held_out };
         if let Some(s) = episode_s {
             c.episode_s = s;

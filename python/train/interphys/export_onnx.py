@@ -27,6 +27,9 @@ def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--run", required=True, help="training folder (checkpoint.pt, config.json, log.csv)")
     p.add_argument("--out", required=True)
+    p.add_argument("--observe-within", type=float, default=None,
+                   help="observe objects within this range (m) at inference although training did"
+                        " not (default: the run's --observe-within, if any); recorded in the card")
     a = p.parse_args()
     cfg = json.load(open(os.path.join(a.run, "config.json")))
     ck = torch.load(os.path.join(a.run, "checkpoint.pt"), weights_only=False)
@@ -72,6 +75,15 @@ def main():
         "date": datetime.date.today().isoformat(),
         "evaluation": {},
     }
+    within = cfg.get("observe_within")
+    if a.observe_within is not None:
+        within = a.observe_within
+        card["observe_within_source"] = (
+            "training --observe-within" if cfg.get("observe_within") == within
+            else "export_onnx --observe-within: applied at inference only, training observed"
+                 f" objects {'within ' + str(cfg.get('observe_within')) + ' m' if cfg.get('observe_within') else 'as they were'}")
+    if within is not None:
+        card["observe_within_m"] = within
     json.dump(card, open(os.path.join(a.out, "model_card.json"), "w"), indent=1)
     print(f"wrote {path} (max |onnx - torch| = {err:.2e})")
 

@@ -100,6 +100,10 @@ def parse():
                         " EnvConfig::arrival_probability)")
     p.add_argument("--arrival-turn", type=float, default=3.14159,
                    help="largest turn of an arrival start, radians (0 to pi)")
+    p.add_argument("--observe-within", type=float, default=None,
+                   help="objects and targets farther than this from the pelvis (m) are observed at"
+                        " this distance in their direction (Rust's EnvConfig::observe_within_m;"
+                        " default: as they are); the exporter writes it into the model card")
     p.add_argument("--rsi", type=float, default=0.5,
                    help="share of ordinary episodes that start in a frame of the idle and walk clips"
                         " (else standing in the rest pose)")
@@ -140,7 +144,8 @@ def main():
                                interaction_clips=[c for c in a.interaction_clips.split(",") if c] or None,
                                tracking=a.w_track > 0, track_gait_starts=a.track_gaits,
                                rsi_probability=a.rsi, arrival=a.arrival,
-                               arrival_turn_rad=min(a.arrival_turn, math.pi))
+                               arrival_turn_rad=min(a.arrival_turn, math.pi),
+                               observe_within_m=a.observe_within or math.inf)
     hidden = tuple(int(x) for x in a.hidden.split(","))
     actor = Actor(env.obs_dim, env.action_dim, hidden, a.log_std)
     critic = Critic(env.obs_dim, hidden)
