@@ -41,6 +41,9 @@ def parse():
                         " --arrival-turn; see train.py --arrival)")
     p.add_argument("--arrival-turn", type=float, default=3.14159)
     p.add_argument("--training-objects", action="store_true", help="use the training objects, not the held-out ones")
+    p.add_argument("--observe-within", type=float, default=None,
+                   help="observe objects within this range, metres (train.py --observe-within; default:"
+                        " as they are)")
     p.add_argument("--hidden", default="512,256")
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--json", action="store_true")
@@ -74,7 +77,8 @@ def main():
     env = hsi_interphys.VecEnv(a.task, n, seed=a.seed, threads=a.threads, interaction_start=1.0,
                                interaction_clips=a.clips.split(","), tracking=True,
                                held_out=not a.training_objects, episode_s=a.seconds,
-                               arrival=a.arrival, arrival_turn_rad=min(a.arrival_turn, math.pi))
+                               arrival=a.arrival, arrival_turn_rad=min(a.arrival_turn, math.pi),
+                               observe_within_m=a.observe_within or math.inf)
     act_fn, _ = controller(a.policy, env, a.hidden)
     rng = np.random.default_rng(a.seed)
     obs = env.reset()
@@ -96,6 +100,7 @@ def main():
     seated |= alive & info["success"]
     out = {"policy": a.policy, "clips": a.clips, "trials": n, "seed": a.seed, "noise": a.noise,
            "arrival": a.arrival, "arrival_turn_rad": a.arrival_turn,
+           "observe_within_m": a.observe_within,
            "held_out": not a.training_objects, "seconds": a.seconds, "starts": {}}
     for name, lo, hi in BINS:
         m = (h0 >= lo) & (h0 < hi)

@@ -18,6 +18,7 @@ the closest approach) and the mean tracking reward while the walk was still trac
 import argparse
 import csv
 import json
+import math
 
 import numpy as np
 import torch
@@ -36,6 +37,9 @@ def parse():
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--distance", default="2,4", help="object distance range LO,HI in metres")
     p.add_argument("--seconds", type=float, default=10.0)
+    p.add_argument("--observe-within", type=float, default=None,
+                   help="observe objects within this range, metres (train.py --observe-within; default:"
+                        " as they are)")
     p.add_argument("--hidden", default="512,256")
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--json", action="store_true")
@@ -48,7 +52,8 @@ def evaluate(a, policy):
     dist = tuple(float(x) for x in a.distance.split(","))
     env = hsi_interphys.VecEnv(a.task, n, seed=a.seed, threads=a.threads, rsi_probability=1.0,
                                distance_m=dist, tracking=True, track_gait_starts=True,
-                               held_out=True, episode_s=a.seconds)
+                               held_out=True, episode_s=a.seconds,
+                               observe_within_m=a.observe_within or math.inf)
     act_fn, samples = controller(policy, env, a.hidden)
     obs = env.reset()
     gait = np.abs(env.reference_actions()).sum(1) > 0
@@ -79,7 +84,7 @@ def evaluate(a, policy):
            "closed_m": float((start_d[g] - closest[g]).mean()),
            "start_distance_m": float(start_d[g].mean()),
            "tracking_reward": float((track[g] / np.maximum(tracked[g], 1)).mean()),
-           "tracked_s": float(tracked[g].mean() / 30.0)}
+           "tracked_s": float(tracked[g].mean() / 30.0), "observe_within_m": a.observe_within}
 
 
 def main():
