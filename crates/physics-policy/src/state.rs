@@ -15,6 +15,9 @@
 //! | 105 | 3 | object position |
 //! | 108 | 6 | object rotation (6-D) |
 //! | 114 | goal | see [`crate::task`] |
+//!
+//! An object (and its goal points) farther than [`crate::EnvConfig::observe_within_m`] from the
+//! pelvis is observed at that distance in its true direction ([`shift_within`]).
 
 use crate::humanoid::{BODY_COUNT, DOF_OFFSETS, HumanoidSpec, JOINT_BODIES, JointKind, KEY_BODIES};
 use crate::sim::BodyStates;
