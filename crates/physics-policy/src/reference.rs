@@ -495,15 +495,18 @@ fn demo_object(clip: &ReferenceClip, frame: usize, rng: &mut impl Rng) -> (Vec3,
 }
 
 /// `count` discriminator transitions from the reference clips of `task`, flattened
-/// `count x 2 x 114`: features of frame f-1 then frame f (f >= 2), the object as
-/// [`demo_object`] places it. Deterministic in `seed`.
+/// `count x 2 x 114`: features of frame f-1 then frame f (f >= 2), the object placed as the
+/// clip implies (seats under a seated pelvis, else 1-10 m away) and observed within
+/// `observe_within_m` as the policy's is ([`crate::EnvConfig::observe_within_m`]), so the
+/// discriminator cannot tell the two apart by the object's distance. Deterministic in `seed`.
 pub fn demo_transitions(
     reference: &ReferenceMotion,
     task: crate::task::TaskKind,
     count: usize,
     seed: u64,
+    observe_within_m: f32,
 ) -> Vec<f32> {
-    use crate::state::{CHAR_OBJ_OBS, CHAR_OBS, character_features, object_features};
+    use crate::state::{CHAR_OBJ_OBS, CHAR_OBS, character_features, object_features, shift_within};
     use rand::SeedableRng;
     let spec = crate::humanoid::HumanoidSpec::amp();
     let clips = reference.only(demo_clips(task));
@@ -521,7 +524,8 @@ pub fn demo_transitions(
             let s = kinematic_states(&spec, &c.poses[fr], &c.poses[fr - 1], c.fps);
             let o = &mut row[k * CHAR_OBJ_OBS..(k + 1) * CHAR_OBJ_OBS];
             character_features(&spec, &s, &mut o[..CHAR_OBS]);
-            object_features(&s, object.0, object.1, &mut o[CHAR_OBS..]);
+            let seen = object.0 + shift_within(&s, object.0, observe_within_m);
+            object_features(&s, seen, object.1, &mut o[CHAR_OBS..]);
         }
     }
     out

@@ -94,3 +94,31 @@ fn a_held_first_frame_stays_at_rest_then_the_clip_plays_on() {
     let seated = ReferenceMotion::shipped().unwrap().only(&["sit_idle"]);
     assert!(seated.first_on_object(&mut rng, pelvis, facing).is_none());
 }
+
+#[test]
+fn demo_objects_are_observed_within_the_policys_range() {
+    use hsi_physics_policy::TaskKind;
+    use hsi_physics_policy::reference::demo_transitions;
+    use hsi_physics_policy::state::{CHAR_OBJ_OBS, OFFSET_OBJECT};
+    let r = ReferenceMotion::shipped().unwrap();
+    let n = 256;
+    let raw = demo_transitions(&r, TaskKind::Sit, n, 7, f32::INFINITY);
+    let near = demo_transitions(&r, TaskKind::Sit, n, 7, 1.5);
+    let dist = |v: &[f32], row: usize| {
+        let o = &v[row * CHAR_OBJ_OBS + OFFSET_OBJECT..];
+        (o[0] * o[0] + o[2] * o[2]).sqrt()
+    };
+    let far = (0..2 * n).filter(|&i| dist(&raw, i) > 1.6).count();
+    assert!(far > n / 4, "walk clips place objects 1-10 m away ({far})");
+    for i in 0..2 * n {
+        assert!(dist(&near, i) <= 1.5 + 1e-4, "{i}: {}", dist(&near, i));
+        let row = &near[i * CHAR_OBJ_OBS..(i + 1) * CHAR_OBJ_OBS];
+        let same = &raw[i * CHAR_OBJ_OBS..(i + 1) * CHAR_OBJ_OBS];
+        // The same draws: the character and the object's rotation are untouched.
+        assert_eq!(row[..OFFSET_OBJECT], same[..OFFSET_OBJECT]);
+        assert_eq!(row[OFFSET_OBJECT + 3..], same[OFFSET_OBJECT + 3..]);
+        if dist(&raw, i) <= 1.5 {
+            assert_eq!(row, same);
+        }
+    }
+}

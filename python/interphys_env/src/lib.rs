@@ -205,7 +205,8 @@ impl VecEnv {
     }
 
     /// `count` demonstration transitions for the discriminator, `(count, 2 * amp_dim)`: two
-    /// consecutive reference frames' features with the object placed as the clip implies.
+    /// consecutive reference frames' features with the object placed as the clip implies,
+    /// observed within the environments' `observe_within_m`.
     fn demo_transitions<'py>(
         &mut self,
         py: Python<'py>,
@@ -217,6 +218,7 @@ impl VecEnv {
             self.inner.envs()[0].config.task,
             count,
             self.rng,
+            self.inner.envs()[0].config.observe_within_m,
         );
         matrix(py, &out, 2 * CHAR_OBJ_OBS)
     }
