@@ -861,14 +861,15 @@ impl Env {
 }
 
 /// Character and object features (114) of `states` with the object at `object`, perceived
-/// within `observe_within_m` of the pelvis ([`crate::state::shift_within`]).
+/// within `observe_within_m` of the pelvis; returns the shift that perception applied
+/// ([`crate::state::shift_within`]), for the goal points that move with the object.
 pub fn write_features(
     sim: &HumanoidSim,
     states: &BodyStates,
     object: (Vec3, Quat),
     observe_within_m: f32,
     out: &mut [f32],
-) {
+) -> Vec3 {
     character_features(&sim.spec, states, &mut out[..CHAR_OBS]);
     let shift = shift_within(states, object.0, observe_within_m);
     object_features(
@@ -877,6 +878,7 @@ pub fn write_features(
         object.1,
         &mut out[CHAR_OBS..CHAR_OBJ_OBS],
     );
+    shift
 }
 
 /// The policy's observation: features, then the goal of `task` (see [`crate::state`]), with
@@ -890,7 +892,7 @@ pub fn write_observation(
     observe_within_m: f32,
     out: &mut [f32],
 ) {
-    write_features(
+    let shift = write_features(
         sim,
         states,
         object,
@@ -900,7 +902,6 @@ pub fn write_observation(
     let carried = sim
         .box_state()
         .map_or((Vec3::ZERO, 0.0), |b| (b.size_m, b.mass_kg));
-    let shift = shift_within(states, object.0, observe_within_m);
     task::goal_features(
         task,
         goal,

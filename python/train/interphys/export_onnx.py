@@ -75,15 +75,15 @@ def main():
         "date": datetime.date.today().isoformat(),
         "evaluation": {},
     }
-    within = cfg.get("observe_within")
-    if a.observe_within is not None:
-        within = a.observe_within
-        card["observe_within_source"] = (
-            "training --observe-within" if cfg.get("observe_within") == within
-            else "export_onnx --observe-within: applied at inference only, training observed"
-                 f" objects {'within ' + str(cfg.get('observe_within')) + ' m' if cfg.get('observe_within') else 'as they were'}")
+    trained = cfg.get("observe_within")
+    within = trained if a.observe_within is None else a.observe_within
     if within is not None:
         card["observe_within_m"] = within
+    if a.observe_within is not None:
+        seen = f"within {trained} m" if trained else "as they were"
+        card["observe_within_source"] = (
+            "training --observe-within" if trained == within
+            else f"export_onnx --observe-within: applied at inference only, training observed objects {seen}")
     json.dump(card, open(os.path.join(a.out, "model_card.json"), "w"), indent=1)
     print(f"wrote {path} (max |onnx - torch| = {err:.2e})")
 
