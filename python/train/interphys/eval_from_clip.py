@@ -78,7 +78,7 @@ def main():
                                interaction_clips=a.clips.split(","), tracking=True,
                                held_out=not a.training_objects, episode_s=a.seconds,
                                arrival=a.arrival, arrival_turn_rad=min(a.arrival_turn, math.pi),
-                               observe_within_m=a.observe_within or math.inf)
+                               observe_within_m=math.inf if a.observe_within is None else a.observe_within)
     act_fn, _ = controller(a.policy, env, a.hidden)
     rng = np.random.default_rng(a.seed)
     obs = env.reset()

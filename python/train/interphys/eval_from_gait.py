@@ -53,7 +53,7 @@ def evaluate(a, policy):
     env = hsi_interphys.VecEnv(a.task, n, seed=a.seed, threads=a.threads, rsi_probability=1.0,
                                distance_m=dist, tracking=True, track_gait_starts=True,
                                held_out=True, episode_s=a.seconds,
-                               observe_within_m=a.observe_within or math.inf)
+                               observe_within_m=math.inf if a.observe_within is None else a.observe_within)
     act_fn, samples = controller(policy, env, a.hidden)
     obs = env.reset()
     gait = np.abs(env.reference_actions()).sum(1) > 0

@@ -145,7 +145,7 @@ def main():
                                tracking=a.w_track > 0, track_gait_starts=a.track_gaits,
                                rsi_probability=a.rsi, arrival=a.arrival,
                                arrival_turn_rad=min(a.arrival_turn, math.pi),
-                               observe_within_m=a.observe_within or math.inf)
+                               observe_within_m=math.inf if a.observe_within is None else a.observe_within)
     hidden = tuple(int(x) for x in a.hidden.split(","))
     actor = Actor(env.obs_dim, env.action_dim, hidden, a.log_std)
     critic = Critic(env.obs_dim, hidden)
