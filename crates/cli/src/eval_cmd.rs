@@ -82,6 +82,7 @@ pub fn furniture_with_anchors(dir: &Path, scale_cm: bool) -> Result<Vec<hsi_core
         ..Default::default()
     };
     let mut objects = Vec::new();
+    let mut skipped = Vec::new();
     for f in &files {
         let scene =
             hsi_core::io::load_scene(f, &options).with_context(|| format!("{}", f.display()))?;
@@ -91,16 +92,28 @@ pub fn furniture_with_anchors(dir: &Path, scale_cm: bool) -> Result<Vec<hsi_core
                 o.anchors = hsi_core::anchor::estimate_anchors(&o.mesh, o.category);
             }
             if o.anchors.is_empty() {
-                eprintln!(
-                    "{}: {} ({}) has no seat or bed surface; skipped",
-                    f.display(),
-                    o.name,
-                    o.category.name()
-                );
+                let file = f.file_name().unwrap_or_default().to_string_lossy();
+                skipped.push(format!("{file}: {} ({})", o.name, o.category.name()));
                 continue;
             }
             objects.push(o);
         }
+    }
+    if !skipped.is_empty() {
+        // One line, not one per object: a furniture pack holds many non-seat meshes.
+        const SHOWN: usize = 5;
+        let more = skipped.len().saturating_sub(SHOWN);
+        eprintln!(
+            "{}: skipped {} objects with no seat or bed surface: {}{}",
+            dir.display(),
+            skipped.len(),
+            skipped[..skipped.len().min(SHOWN)].join(", "),
+            if more > 0 {
+                format!(" and {more} more")
+            } else {
+                String::new()
+            }
+        );
     }
     if objects.is_empty() {
         bail!(

@@ -895,6 +895,64 @@ fn eval_interphys_reports_the_table_keys() {
     assert_eq!(v["observe_within_m"], 1.5);
 }
 
+/// An OBJ box `size_m` (x, y, z) standing on the floor, named `name` (its category).
+fn write_box_obj(path: &Path, name: &str, size_m: [f32; 3]) {
+    let mut s = format!("o {name}\n");
+    for x in [-0.5, 0.5] {
+        for y in [0.0, 1.0] {
+            for z in [-0.5, 0.5] {
+                let [sx, sy, sz] = size_m;
+                s += &format!("v {} {} {}\n", x * sx, y * sy, z * sz);
+            }
+        }
+    }
+    for [a, b, c, d] in [
+        [1, 2, 4, 3],
+        [5, 7, 8, 6],
+        [1, 5, 6, 2],
+        [3, 4, 8, 7],
+        [1, 3, 7, 5],
+        [2, 6, 8, 4],
+    ] {
+        s += &format!("f {a} {b} {c}\nf {a} {c} {d}\n");
+    }
+    std::fs::write(path, s).unwrap();
+}
+
+#[test]
+fn eval_interphys_names_skipped_objects_in_one_line() {
+    let d = tmp("skipped");
+    write_box_obj(&d.join("stool.obj"), "chair", [0.45, 0.45, 0.45]);
+    for i in 0..7 {
+        write_box_obj(&d.join(format!("lamp{i}.obj")), "lamp", [0.1, 1.6, 0.1]);
+    }
+    let out = hsi_ok(&[
+        "eval",
+        "interphys",
+        "--task",
+        "sit",
+        "--trials",
+        "1",
+        "--policy",
+        "zero",
+        "--objects",
+        d.to_str().unwrap(),
+        "--json",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    let lines: Vec<&str> = err
+        .lines()
+        .filter(|l| l.contains("no seat or bed surface"))
+        .collect();
+    assert_eq!(lines.len(), 1, "{err}");
+    assert!(lines[0].contains("skipped 7 objects"), "{err}");
+    assert!(lines[0].contains("lamp0.obj: lamp"), "{err}");
+    assert!(lines[0].contains("and 2 more"), "{err}");
+    assert!(!lines[0].contains("stool"), "{err}");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["objects"], "1 meshes");
+}
+
 #[test]
 fn eval_interphys_rejects_bad_policies_and_objects() {
     let out = hsi(&[
