@@ -90,6 +90,10 @@ pub struct EnvConfig {
     /// object's clearance radius or passes it: a gait to follow on the way (a training aid, off when
     /// evaluating).
     pub track_gait_starts: bool,
+    /// Share of those gait starts that face the object and are tracked; the others place it in
+    /// any direction, untracked, as an evaluation's reference starts do (a walk that has to turn
+    /// round). Only read with [`EnvConfig::track_gait_starts`].
+    pub gait_aim_probability: f32,
     /// Object distance from the character's start, metres.
     pub distance_m: (f32, f32),
     /// Objects and carry targets farther than this from the pelvis are observed at this
@@ -128,6 +132,7 @@ impl EnvConfig {
             arrival_turn_rad: std::f32::consts::PI,
             tracking: false,
             track_gait_starts: false,
+            gait_aim_probability: 1.0,
             distance_m: (1.0, 10.0),
             observe_within_m: f32::INFINITY,
             scale: (0.8, 1.2),
@@ -182,6 +187,12 @@ impl EnvConfig {
             return Err(PolicyError::Config(format!(
                 "arrival_turn_rad {} must lie in [0, pi]",
                 self.arrival_turn_rad
+            )));
+        }
+        if !(0.0..=1.0).contains(&self.gait_aim_probability) {
+            return Err(PolicyError::Config(format!(
+                "gait_aim_probability {} must lie in [0, 1]",
+                self.gait_aim_probability
             )));
         }
         if !(0.0..=1.0).contains(&self.rsi_probability) {
@@ -430,6 +441,11 @@ impl Env {
         }
         let aim = start
             .filter(|c| c.travel_m_s > MIN_GAIT_M_S && self.config.track_gait_starts)
+            .filter(|_| {
+                // No draw at 1 (the default), so runs that predate the setting keep their draws.
+                let p = self.config.gait_aim_probability;
+                p >= 1.0 || self.rng.random::<f32>() < p
+            })
             .map(|_| yaw);
         self.targets = [0.0; DOF_COUNT];
         self.sim.set_pd_targets(&self.targets);
@@ -815,11 +831,7 @@ impl Env {
             );
             let turn = Quat::from_rotation_y(self.rng.random_range(-0.8..0.8));
             match self.goal {
-                Goal::Carry { target } => {
-                    self.goal = Goal::Carry {
-                        target: target + shift,
-                    }
-                }
+                Goal::Carry { .. } => self.goal = self.goal.translated(shift),
                 Goal::Furniture { .. } => {
                     // The clip's continuation no longer ends on the object.
                     self.track = None;

@@ -472,6 +472,58 @@ fn gait_starts_face_the_object_and_track_the_walk_until_near_it() {
 }
 
 #[test]
+fn gait_aim_probability_leaves_some_walk_starts_turned_away_and_untracked() {
+    use hsi_physics_policy::state::{heading, yaw_of};
+    let r = shipped();
+    let start = |seed, p: f32| {
+        let mut c = EnvConfig::new(TaskKind::Sit, seed);
+        c.rsi_probability = 1.0;
+        c.distance_m = (3.0, 3.0);
+        c.tracking = true;
+        c.track_gait_starts = true;
+        c.gait_aim_probability = p;
+        let e = Env::new(c, r.clone()).unwrap();
+        let tracked = e.reference_action(&mut [0.0; DOF_COUNT]);
+        let v = e.states().linvel[0];
+        let walking = Vec3::new(v.x, 0.0, v.z).length() > 0.5;
+        let hsi_physics_policy::task::Goal::Furniture { center, .. } = *e.goal() else {
+            panic!("a sit goal");
+        };
+        let off = yaw_of(center - e.states().position[0]) - heading(e.states().rotation[0]);
+        (
+            tracked,
+            walking,
+            off.cos() < (hsi_physics_policy::env::GAIT_AIM_RAD + 0.05).cos(),
+        )
+    };
+    let seeds = 0..48;
+    let count = |p: f32| seeds.clone().filter(|&s| start(s, p).0).count();
+    let (all, half) = (count(1.0), count(0.5));
+    assert!(all >= 8, "only {all} of 48 starts are tracked walks");
+    assert!(
+        half > 0 && half < all,
+        "{half} of {all} walk starts tracked at 0.5"
+    );
+    assert_eq!(count(0.0), 0, "a walk start was tracked at 0");
+    // At 0 the walks keep their object anywhere: some walk away from it.
+    let turned = seeds
+        .clone()
+        .map(|s| start(s, 0.0))
+        .filter(|&(_, walking, off)| walking && off)
+        .count();
+    assert!(
+        turned >= 3,
+        "only {turned} walk starts face away from the object"
+    );
+    for bad in [-0.1, 1.5, f32::NAN] {
+        let mut c = EnvConfig::new(TaskKind::Sit, 0);
+        c.gait_aim_probability = bad;
+        let e = Env::new(c, r.clone()).err().unwrap().to_string();
+        assert!(e.contains("gait_aim_probability"), "{bad}: {e}");
+    }
+}
+
+#[test]
 fn arrival_starts_stand_turned_away_and_hold_the_reference_while_turning() {
     use hsi_physics_policy::env::ARRIVAL_S_PER_RAD;
     use hsi_physics_policy::state::heading;

@@ -29,7 +29,7 @@ struct VecEnv {
 #[pymethods]
 impl VecEnv {
     #[new]
-    #[pyo3(signature = (task, num_envs, seed=0, threads=0, perturb=false, held_out=false, rsi_probability=0.5, episode_s=None, distance_m=None, interaction_start=0.0, interaction_clips=None, tracking=false, track_gait_starts=false, arrival=0.0, arrival_turn_rad=std::f32::consts::PI, observe_within_m=f32::INFINITY))]
+    #[pyo3(signature = (task, num_envs, seed=0, threads=0, perturb=false, held_out=false, rsi_probability=0.5, episode_s=None, distance_m=None, interaction_start=0.0, interaction_clips=None, tracking=false, track_gait_starts=false, gait_aim=1.0, arrival=0.0, arrival_turn_rad=std::f32::consts::PI, observe_within_m=f32::INFINITY))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         task: &str,
@@ -45,6 +45,7 @@ impl VecEnv {
         interaction_clips: Option<Vec<String>>,
         tracking: bool,
         track_gait_starts: bool,
+        gait_aim: f32,
         arrival: f32,
         arrival_turn_rad: f32,
         observe_within_m: f32,
@@ -61,6 +62,7 @@ impl VecEnv {
         c.interaction_clips = interaction_clips.unwrap_or_default();
         c.tracking = tracking;
         c.track_gait_starts = track_gait_starts;
+        c.gait_aim_probability = gait_aim;
         c.arrival_probability = arrival;
         c.arrival_turn_rad = arrival_turn_rad;
         c.observe_within_m = observe_within_m;

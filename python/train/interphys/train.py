@@ -93,6 +93,10 @@ def parse():
                    help="with --w-track: episodes that start in a walk frame face the object and are"
                         " paid for following the walk cycle until it reaches the object (Rust's"
                         " EnvConfig::track_gait_starts)")
+    p.add_argument("--gait-aim", type=float, default=1.0,
+                   help="with --track-gaits: share of the walk starts that face the object and are"
+                        " tracked; the others place it in any direction, untracked, as the"
+                        " evaluation's reference starts do (Rust's EnvConfig::gait_aim_probability)")
     p.add_argument("--arrival", type=float, default=0.0,
                    help="share of the --interaction-start episodes that are arrivals instead: standing"
                         " in sit_enter's first frame turned away by up to --arrival-turn, the tracking"
@@ -143,7 +147,7 @@ def main():
                                interaction_start=a.interaction_start,
                                interaction_clips=[c for c in a.interaction_clips.split(",") if c] or None,
                                tracking=a.w_track > 0, track_gait_starts=a.track_gaits,
-                               rsi_probability=a.rsi, arrival=a.arrival,
+                               gait_aim=a.gait_aim, rsi_probability=a.rsi, arrival=a.arrival,
                                arrival_turn_rad=min(a.arrival_turn, math.pi),
                                observe_within_m=math.inf if a.observe_within is None else a.observe_within)
     hidden = tuple(int(x) for x in a.hidden.split(","))
