@@ -184,6 +184,20 @@ pub fn run(a: InterphysArgs) -> Result<ExitCode> {
             report.final_distance_cm,
             report.wall_s
         );
+        let parts: Vec<String> = report
+            .by_start
+            .iter()
+            .map(|b| {
+                format!(
+                    "{} {} trials: success {:.1} %, falls {:.1} %",
+                    b.start.name(),
+                    b.trials,
+                    100.0 * b.success_rate,
+                    100.0 * b.fall_rate
+                )
+            })
+            .collect();
+        println!("by start: {}", parts.join("; "));
     }
     Ok(ExitCode::SUCCESS)
 }

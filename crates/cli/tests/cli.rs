@@ -893,6 +893,13 @@ fn eval_interphys_reports_the_table_keys() {
     assert!(up > 0.0 && up < 20.0, "{up}");
     assert_eq!(v["distance_m"], serde_json::json!([1.5, 2.0]));
     assert_eq!(v["observe_within_m"], 1.5);
+    let split: u64 = v["by_start"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| b["trials"].as_u64().unwrap())
+        .sum();
+    assert_eq!(split, 3, "{v}");
 }
 
 /// An OBJ box `size_m` (x, y, z) standing on the floor, named `name` (its category).

@@ -248,6 +248,34 @@ pub struct StepInfo {
     pub tracking: f32,
 }
 
+/// How an episode started: evaluations mix them (half rest pose, half reference frames), and
+/// each falls in its own way.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StartKind {
+    /// The rest pose, standing.
+    #[default]
+    Rest,
+    /// A frame of a reference clip that does not travel (idles, turns on the spot).
+    Reference,
+    /// A frame of a gait (a cycle faster than [`MIN_GAIT_M_S`]: the walks).
+    Walk,
+    /// On the object ([`EnvConfig::interaction_start_probability`]).
+    OnObject,
+}
+
+impl StartKind {
+    /// The name `--json` and `--output` print.
+    pub fn name(self) -> &'static str {
+        match self {
+            StartKind::Rest => "rest",
+            StartKind::Reference => "reference",
+            StartKind::Walk => "walk",
+            StartKind::OnObject => "on_object",
+        }
+    }
+}
+
 /// One environment.
 pub struct Env {
     pub config: EnvConfig,
@@ -256,6 +284,7 @@ pub struct Env {
     /// The task's interaction clips, for starts on the object.
     interaction: Arc<ReferenceMotion>,
     interaction_start: bool,
+    start_kind: StartKind,
     /// Where the start's clip was placed (the tracking reference).
     track: Option<Track>,
     /// Tracking a cycle stops where its pelvis comes this close to the object (metres).
@@ -317,6 +346,7 @@ impl Env {
             reference,
             interaction,
             interaction_start: false,
+            start_kind: StartKind::Rest,
             track: None,
             clearance_m: 0.0,
             anchor: None,
@@ -365,6 +395,11 @@ impl Env {
     /// This episode started on the object (see [`EnvConfig::interaction_start_probability`]).
     pub fn started_on_object(&self) -> bool {
         self.interaction_start
+    }
+
+    /// How this episode started.
+    pub fn start_kind(&self) -> StartKind {
+        self.start_kind
     }
 
     /// The action that drives the PD targets to the next frame of the clip this episode
@@ -435,10 +470,19 @@ impl Env {
         } else {
             None
         };
-        match start.and_then(|c| c.state(&self.reference, 0)) {
-            Some(r) => self.sim.set_pose(&r.pose, Some((&r.prev, r.fps))),
-            None => self.sim.stand_at(Vec3::ZERO, yaw),
-        }
+        self.start_kind = match start.and_then(|c| c.state(&self.reference, 0)) {
+            Some(r) => {
+                self.sim.set_pose(&r.pose, Some((&r.prev, r.fps)));
+                match start {
+                    Some(c) if c.travel_m_s > MIN_GAIT_M_S => StartKind::Walk,
+                    _ => StartKind::Reference,
+                }
+            }
+            None => {
+                self.sim.stand_at(Vec3::ZERO, yaw);
+                StartKind::Rest
+            }
+        };
         let aim = start
             .filter(|c| c.travel_m_s > MIN_GAIT_M_S && self.config.track_gait_starts)
             .filter(|_| {
@@ -527,6 +571,7 @@ impl Env {
         self.sim.set_pd_targets(&self.targets);
         self.sim.read(&mut self.states);
         self.interaction_start = true;
+        self.start_kind = StartKind::OnObject;
     }
 
     /// The clips' bodies are not the humanoid's capsules, nor every seat as deep as the

@@ -2,7 +2,7 @@
 //! execution time (to the first success) and precision (final goal distance of successful
 //! trials), over trials that each run one episode of up to 20 s on held-out objects.
 
-use crate::env::{EnvConfig, mix};
+use crate::env::{EnvConfig, StartKind, mix};
 use crate::error::Result;
 use crate::humanoid::DOF_COUNT;
 use crate::policy::Policy;
@@ -29,6 +29,8 @@ pub struct Trial {
     /// Horizontal distance from the pelvis to the object (furniture box centre, or the box) at
     /// the start: success against distance, from `hsi eval interphys --output`.
     pub start_distance_m: f32,
+    /// How the trial started (the rest pose or a reference frame, half each by default).
+    pub start: StartKind,
 }
 
 /// The report (`hsi eval interphys --json` prints it).
@@ -56,6 +58,39 @@ pub struct EvalReport {
     pub mean_episode_s: f64,
     pub control_steps: u64,
     pub wall_s: f64,
+    /// The same rates per start kind (only the kinds that occurred), in [`StartKind`] order.
+    pub by_start: Vec<StartSummary>,
+}
+
+/// Success and falls of the trials that started one way.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct StartSummary {
+    pub start: StartKind,
+    pub trials: usize,
+    pub success_rate: f64,
+    pub fall_rate: f64,
+}
+
+/// Per start kind, in [`StartKind`] order, the kinds with no trial left out.
+fn by_start(results: &[Trial]) -> Vec<StartSummary> {
+    [
+        StartKind::Rest,
+        StartKind::Reference,
+        StartKind::Walk,
+        StartKind::OnObject,
+    ]
+    .into_iter()
+    .filter_map(|k| {
+        let of: Vec<&Trial> = results.iter().filter(|t| t.start == k).collect();
+        let n = of.len() as f64;
+        (!of.is_empty()).then(|| StartSummary {
+            start: k,
+            trials: of.len(),
+            success_rate: of.iter().filter(|t| t.success).count() as f64 / n,
+            fall_rate: of.iter().filter(|t| t.fell).count() as f64 / n,
+        })
+    })
+    .collect()
 }
 
 /// Runs `trials` episodes of `config` (its episode length is set to [`EVAL_EPISODE_S`]) with
@@ -80,12 +115,12 @@ pub fn evaluate(
         c.seed = mix(config.seed, chunk);
         chunk += 1;
         let mut v = VecEnv::new(&c, n, threads, reference.clone())?;
-        let start: Vec<f32> = v
+        let start: Vec<(f32, StartKind)> = v
             .envs()
             .iter()
             .map(|e| {
                 let d = e.object().0 - e.states().position[0];
-                Vec3::new(d.x, 0.0, d.z).length()
+                (Vec3::new(d.x, 0.0, d.z).length(), e.start_kind())
             })
             .collect();
         let mut done: Vec<Option<Trial>> = vec![None; n];
@@ -102,7 +137,8 @@ pub fn evaluate(
                         final_distance_m: info.goal_distance_m,
                         fell: !info.truncated,
                         episode_s: info.episode_s,
-                        start_distance_m: start[i],
+                        start_distance_m: start[i].0,
+                        start: start[i].1,
                     });
                 }
             }
@@ -149,6 +185,7 @@ pub fn evaluate(
         mean_episode_s: results.iter().map(|t| f64::from(t.episode_s)).sum::<f64>() / n,
         control_steps: steps,
         wall_s: t0.elapsed().as_secs_f64(),
+        by_start: by_start(&results),
     };
     Ok((report, results))
 }

@@ -15,7 +15,7 @@ pub mod task;
 pub mod vec_env;
 
 pub use character::PhysicsCharacter;
-pub use env::{Env, EnvConfig, StepInfo};
+pub use env::{Env, EnvConfig, StartKind, StepInfo};
 pub use error::{PolicyError, Result};
 pub use task::TaskKind;
 pub use vec_env::VecEnv;

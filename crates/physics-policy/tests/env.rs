@@ -301,6 +301,7 @@ fn interaction_starts_put_the_character_on_the_goal() {
             c.interaction_start_probability = 1.0;
             let mut e = Env::new(c, r.clone()).unwrap();
             assert!(e.started_on_object(), "{task:?} {seed}");
+            assert_eq!(e.start_kind(), hsi_physics_policy::StartKind::OnObject);
             let hsi_physics_policy::task::Goal::Furniture { pelvis, head, .. } = *e.goal() else {
                 panic!("furniture goal")
             };
@@ -484,6 +485,13 @@ fn gait_aim_probability_leaves_some_walk_starts_turned_away_and_untracked() {
         c.gait_aim_probability = p;
         let e = Env::new(c, r.clone()).unwrap();
         let tracked = e.reference_action(&mut [0.0; DOF_COUNT]);
+        if tracked {
+            assert_eq!(
+                e.start_kind(),
+                hsi_physics_policy::StartKind::Walk,
+                "{seed}"
+            );
+        }
         let v = e.states().linvel[0];
         let walking = Vec3::new(v.x, 0.0, v.z).length() > 0.5;
         let hsi_physics_policy::task::Goal::Furniture { center, .. } = *e.goal() else {

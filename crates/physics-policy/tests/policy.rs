@@ -5,7 +5,7 @@ use hsi_physics_policy::eval::evaluate;
 use hsi_physics_policy::objects::ObjectSource;
 use hsi_physics_policy::policy::{OnnxPolicy, ZeroPolicy};
 use hsi_physics_policy::reference::ReferenceMotion;
-use hsi_physics_policy::{EnvConfig, TaskKind};
+use hsi_physics_policy::{EnvConfig, StartKind, TaskKind};
 use std::sync::Arc;
 
 fn dir(name: &str) -> std::path::PathBuf {
@@ -82,6 +82,22 @@ fn evaluation_counts_every_trial_once() {
         );
     }
     assert!(report.observe_within_m.is_none());
+    // The per-start rates split the same trials.
+    let split: usize = report.by_start.iter().map(|b| b.trials).sum();
+    assert_eq!(split, 6);
+    for b in &report.by_start {
+        let of: Vec<_> = trials.iter().filter(|t| t.start == b.start).collect();
+        assert_eq!(of.len(), b.trials, "{:?}", b.start);
+        let fell = of.iter().filter(|t| t.fell).count() as f64 / of.len() as f64;
+        assert_eq!(b.fall_rate, fell, "{:?}", b.start);
+    }
+    // Hybrid initialisation: some rest-pose starts and some reference starts.
+    let mut c16 = c.clone();
+    c16.seed = 6;
+    let (_, many) = evaluate(&c16, &mut p, 16, 2, r.clone(), &mut |_, _| {}).unwrap();
+    assert!(many.iter().any(|t| t.start == StartKind::Rest));
+    assert!(many.iter().any(|t| t.start != StartKind::Rest));
+    assert!(many.iter().all(|t| t.start != StartKind::OnObject));
     let (again, _) = evaluate(&c, &mut p, 6, 2, r, &mut |_, _| {}).unwrap();
     assert_eq!(
         report.final_distance_cm, again.final_distance_cm,
