@@ -265,6 +265,14 @@ pub enum StartKind {
 }
 
 impl StartKind {
+    /// Every kind, in the order reports list them.
+    pub const ALL: [StartKind; 4] = [
+        StartKind::Rest,
+        StartKind::Reference,
+        StartKind::Walk,
+        StartKind::OnObject,
+    ];
+
     /// The name `--json` and `--output` print.
     pub fn name(self) -> &'static str {
         match self {
@@ -283,7 +291,6 @@ pub struct Env {
     reference: Arc<ReferenceMotion>,
     /// The task's interaction clips, for starts on the object.
     interaction: Arc<ReferenceMotion>,
-    interaction_start: bool,
     start_kind: StartKind,
     /// Where the start's clip was placed (the tracking reference).
     track: Option<Track>,
@@ -345,7 +352,6 @@ impl Env {
             sim,
             reference,
             interaction,
-            interaction_start: false,
             start_kind: StartKind::Rest,
             track: None,
             clearance_m: 0.0,
@@ -394,7 +400,7 @@ impl Env {
 
     /// This episode started on the object (see [`EnvConfig::interaction_start_probability`]).
     pub fn started_on_object(&self) -> bool {
-        self.interaction_start
+        self.start_kind == StartKind::OnObject
     }
 
     /// How this episode started.
@@ -458,7 +464,6 @@ impl Env {
         self.sim.remove_box();
         self.asset = None;
         self.anchor = None;
-        self.interaction_start = false;
         self.track = None;
         // The character: at the origin, random heading, rest pose or a reference state.
         let yaw = self
@@ -483,14 +488,12 @@ impl Env {
                 StartKind::Rest
             }
         };
-        let aim = start
-            .filter(|c| c.travel_m_s > MIN_GAIT_M_S && self.config.track_gait_starts)
-            .filter(|_| {
-                // No draw at 1 (the default), so runs that predate the setting keep their draws.
-                let p = self.config.gait_aim_probability;
-                p >= 1.0 || self.rng.random::<f32>() < p
-            })
-            .map(|_| yaw);
+        let aim = (self.start_kind == StartKind::Walk && self.config.track_gait_starts && {
+            // No draw at 1 (the default), so runs that predate the setting keep their draws.
+            let p = self.config.gait_aim_probability;
+            p >= 1.0 || self.rng.random::<f32>() < p
+        })
+        .then_some(yaw);
         self.targets = [0.0; DOF_COUNT];
         self.sim.set_pd_targets(&self.targets);
         self.sim.read(&mut self.states);
@@ -570,7 +573,6 @@ impl Env {
         self.track = Some(Track::Object(placed));
         self.sim.set_pd_targets(&self.targets);
         self.sim.read(&mut self.states);
-        self.interaction_start = true;
         self.start_kind = StartKind::OnObject;
     }
 
@@ -774,7 +776,7 @@ impl Env {
         self.sim.read(&mut self.states);
         let mut info = StepInfo {
             episode_s: self.time_s(),
-            interaction_start: self.interaction_start,
+            interaction_start: self.started_on_object(),
             ..StepInfo::default()
         };
         if !crate::state::is_finite(&self.states) {

@@ -73,24 +73,19 @@ pub struct StartSummary {
 
 /// Per start kind, in [`StartKind`] order, the kinds with no trial left out.
 fn by_start(results: &[Trial]) -> Vec<StartSummary> {
-    [
-        StartKind::Rest,
-        StartKind::Reference,
-        StartKind::Walk,
-        StartKind::OnObject,
-    ]
-    .into_iter()
-    .filter_map(|k| {
-        let of: Vec<&Trial> = results.iter().filter(|t| t.start == k).collect();
-        let n = of.len() as f64;
-        (!of.is_empty()).then(|| StartSummary {
-            start: k,
-            trials: of.len(),
-            success_rate: of.iter().filter(|t| t.success).count() as f64 / n,
-            fall_rate: of.iter().filter(|t| t.fell).count() as f64 / n,
+    StartKind::ALL
+        .into_iter()
+        .filter_map(|k| {
+            let of: Vec<&Trial> = results.iter().filter(|t| t.start == k).collect();
+            let n = of.len() as f64;
+            (!of.is_empty()).then(|| StartSummary {
+                start: k,
+                trials: of.len(),
+                success_rate: of.iter().filter(|t| t.success).count() as f64 / n,
+                fall_rate: of.iter().filter(|t| t.fell).count() as f64 / n,
+            })
         })
-    })
-    .collect()
+        .collect()
 }
 
 /// Runs `trials` episodes of `config` (its episode length is set to [`EVAL_EPISODE_S`]) with
