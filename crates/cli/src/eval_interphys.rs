@@ -4,7 +4,7 @@
 
 use anyhow::{Context, Result, bail};
 use clap::ValueEnum;
-use hsi_physics_policy::eval::{EVAL_EPISODE_S, evaluate};
+use hsi_physics_policy::eval::{EVAL_EPISODE_S, ObjectSummary, evaluate};
 use hsi_physics_policy::objects::{ObjectAsset, ObjectSource};
 use hsi_physics_policy::policy::{OnnxPolicy, Policy, ZeroPolicy, shipped_dir};
 use hsi_physics_policy::reference::ReferenceMotion;
@@ -198,6 +198,39 @@ pub fn run(a: InterphysArgs) -> Result<ExitCode> {
             })
             .collect();
         println!("by start: {}", parts.join("; "));
+        println!("by object: {}", by_object_line(&report.by_object));
     }
     Ok(ExitCode::SUCCESS)
 }
+
+/// The per-object rates on one line: the first [`OBJECTS_SHOWN`] names, then how many more
+/// (a folder of meshes can hold dozens; `--json` lists them all).
+fn by_object_line(by: &[ObjectSummary]) -> String {
+    let mut parts: Vec<String> = by
+        .iter()
+        .take(OBJECTS_SHOWN)
+        .map(|b| {
+            let depth = b.seat_depth_m.map_or(String::new(), |d| {
+                format!(", target {d:.2} m behind the seat's edge")
+            });
+            format!(
+                "{} {} trials: success {:.1} %, falls {:.1} %, final distance {:.0} cm{depth}",
+                b.object,
+                b.trials,
+                100.0 * b.success_rate,
+                100.0 * b.fall_rate,
+                b.final_distance_cm
+            )
+        })
+        .collect();
+    if by.len() > OBJECTS_SHOWN {
+        parts.push(format!(
+            "and {} more (see --json)",
+            by.len() - OBJECTS_SHOWN
+        ));
+    }
+    parts.join("; ")
+}
+
+/// Objects named on the text output's "by object" line.
+const OBJECTS_SHOWN: usize = 8;

@@ -900,6 +900,16 @@ fn eval_interphys_reports_the_table_keys() {
         .map(|b| b["trials"].as_u64().unwrap())
         .sum();
     assert_eq!(split, 3, "{v}");
+    // Lie runs on beds only: every trial is on one of the two procedural beds.
+    let objects = v["by_object"].as_array().unwrap();
+    let split: u64 = objects.iter().map(|b| b["trials"].as_u64().unwrap()).sum();
+    assert_eq!(split, 3, "{v}");
+    for b in objects {
+        let name = b["object"].as_str().unwrap();
+        assert!(name == "bed_single" || name == "bed_double", "{v}");
+        assert_eq!(b["fall_rate"], 1.0, "{v}");
+        assert!(b["seat_depth_m"].is_null(), "{v}");
+    }
 }
 
 /// An OBJ box `size_m` (x, y, z) standing on the floor, named `name` (its category).
@@ -958,6 +968,14 @@ fn eval_interphys_names_skipped_objects_in_one_line() {
     assert!(!lines[0].contains("stool"), "{err}");
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["objects"], "1 meshes");
+    // The one mesh with a seat is the only object the trials name.
+    let objects = v["by_object"].as_array().unwrap();
+    assert_eq!(objects.len(), 1, "{v}");
+    assert_eq!(objects[0]["trials"], 1, "{v}");
+    assert!(
+        !objects[0]["object"].as_str().unwrap().contains("lamp"),
+        "{v}"
+    );
 }
 
 #[test]

@@ -14,6 +14,7 @@ use crate::state::{CHAR_OBJ_OBS, CHAR_OBS, character_features, object_features, 
 use crate::task::{self, Goal, TaskKind};
 use glam::{Quat, Vec3};
 use hsi_core::anchor::{Anchor, AnchorKind};
+use hsi_core::procedural::furniture::FurnitureKind;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::sync::Arc;
@@ -94,6 +95,10 @@ pub struct EnvConfig {
     /// any direction, untracked, as an evaluation's reference starts do (a walk that has to turn
     /// round). Only read with [`EnvConfig::track_gait_starts`].
     pub gait_aim_probability: f32,
+    /// Procedural kinds the episodes draw (empty: all of the task's
+    /// [`crate::objects::procedural_kinds`]): a training choice, e.g. seats a sit-down clip
+    /// can reach; evaluations keep them all.
+    pub object_kinds: Vec<FurnitureKind>,
     /// Object distance from the character's start, metres.
     pub distance_m: (f32, f32),
     /// Objects and carry targets farther than this from the pelvis are observed at this
@@ -133,6 +138,7 @@ impl EnvConfig {
             tracking: false,
             track_gait_starts: false,
             gait_aim_probability: 1.0,
+            object_kinds: Vec::new(),
             distance_m: (1.0, 10.0),
             observe_within_m: f32::INFINITY,
             scale: (0.8, 1.2),
@@ -199,6 +205,16 @@ impl EnvConfig {
             return Err(PolicyError::Config(format!(
                 "rsi_probability {} must lie in [0, 1]",
                 self.rsi_probability
+            )));
+        }
+        let allowed = crate::objects::procedural_kinds(anchor_kind(self.task));
+        if let Some(k) = self.object_kinds.iter().find(|k| !allowed.contains(k)) {
+            let names: Vec<&str> = allowed.iter().map(|k| k.name()).collect();
+            return Err(PolicyError::Config(format!(
+                "object kind {} is not one of the {} task's ({})",
+                k.name(),
+                self.task.name(),
+                names.join(", ")
             )));
         }
         if let ObjectSource::Assets(a) = &self.objects {
@@ -298,6 +314,9 @@ pub struct Env {
     clearance_m: f32,
     /// The goal's anchor in the world (furniture tasks).
     anchor: Option<Anchor>,
+    /// How far the sit target lies behind the seat's front edge, metres, scaled
+    /// ([`ObjectAsset::seat_depth_m`]).
+    seat_depth_m: Option<f32>,
     offset: [f32; DOF_COUNT],
     scale: [f32; DOF_COUNT],
     states: BodyStates,
@@ -356,6 +375,7 @@ impl Env {
             track: None,
             clearance_m: 0.0,
             anchor: None,
+            seat_depth_m: None,
             offset,
             scale,
             states: BodyStates::default(),
@@ -425,6 +445,12 @@ impl Env {
         true
     }
 
+    /// How far behind its seat's front edge this episode's sit target lies, metres (sit
+    /// goals; see [`ObjectAsset::seat_depth_m`]).
+    pub fn seat_depth_m(&self) -> Option<f32> {
+        self.seat_depth_m
+    }
+
     /// The furniture of this episode and where it stands (sit and lie).
     pub fn furniture(&self) -> Option<&(ObjectAsset, Placement)> {
         self.asset.as_ref()
@@ -464,6 +490,7 @@ impl Env {
         self.sim.remove_box();
         self.asset = None;
         self.anchor = None;
+        self.seat_depth_m = None;
         self.track = None;
         // The character: at the origin, random heading, rest pose or a reference state.
         let yaw = self
@@ -652,7 +679,7 @@ impl Env {
                 } else {
                     ChaCha8Rng::seed_from_u64(mix(self.config.seed ^ 0x7a41, self.episode))
                 };
-                procedural(kind, &mut r)
+                procedural(kind, &self.config.object_kinds, &mut r)
             }
             ObjectSource::Assets(list) => {
                 let ok: Vec<&ObjectAsset> = list.iter().filter(|o| o.has(kind)).collect();
@@ -707,6 +734,7 @@ impl Env {
         self.goal = task::goal_for_anchor(&world, c, size * placement.scale, placement.rotation);
         self.object = (c, placement.rotation);
         self.anchor = Some(world);
+        self.seat_depth_m = asset.seat_depth_m(&anchor).map(|d| d * placement.scale);
         self.asset = Some((asset, placement));
     }
 

@@ -18,7 +18,7 @@ pub const EVAL_BATCH: usize = 256;
 pub const EVAL_EPISODE_S: f32 = 20.0;
 
 /// One trial's outcome.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Trial {
     pub success: bool,
     pub execution_time_s: Option<f32>,
@@ -31,6 +31,12 @@ pub struct Trial {
     pub start_distance_m: f32,
     /// How the trial started (the rest pose or a reference frame, half each by default).
     pub start: StartKind,
+    /// The object's name: the procedural kind (`chair`, `sofa`, ...), the mesh's file stem, or
+    /// `box` for the carry tasks.
+    pub object: String,
+    /// How far the sit target lies behind the seat's front edge, metres (sit only; see
+    /// [`crate::objects::ObjectAsset::seat_depth_m`]).
+    pub seat_depth_m: Option<f32>,
 }
 
 /// The report (`hsi eval interphys --json` prints it).
@@ -60,6 +66,9 @@ pub struct EvalReport {
     pub wall_s: f64,
     /// The same rates per start kind (only the kinds that occurred), in [`StartKind`] order.
     pub by_start: Vec<StartSummary>,
+    /// The same rates per object name, sorted by name: where success is lost (a deep sofa
+    /// asks for more than a chair).
+    pub by_object: Vec<ObjectSummary>,
 }
 
 /// Success and falls of the trials that started one way.
@@ -69,6 +78,51 @@ pub struct StartSummary {
     pub trials: usize,
     pub success_rate: f64,
     pub fall_rate: f64,
+}
+
+/// Success, falls and the mean final distance of the trials on one kind of object.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ObjectSummary {
+    pub object: String,
+    pub trials: usize,
+    pub success_rate: f64,
+    pub fall_rate: f64,
+    /// Mean final goal distance over these trials, centimetres.
+    pub final_distance_cm: f64,
+    /// Mean depth of the sit target behind the seat's front edge, metres (sit only).
+    pub seat_depth_m: Option<f64>,
+}
+
+/// Per object name, sorted by name.
+fn by_object(results: &[Trial]) -> Vec<ObjectSummary> {
+    let mut groups: std::collections::BTreeMap<&str, Vec<&Trial>> = Default::default();
+    for t in results {
+        groups.entry(t.object.as_str()).or_default().push(t);
+    }
+    groups
+        .into_iter()
+        .map(|(name, of)| {
+            let n = of.len() as f64;
+            ObjectSummary {
+                object: name.to_string(),
+                trials: of.len(),
+                success_rate: of.iter().filter(|t| t.success).count() as f64 / n,
+                fall_rate: of.iter().filter(|t| t.fell).count() as f64 / n,
+                final_distance_cm: of
+                    .iter()
+                    .map(|t| 100.0 * f64::from(t.final_distance_m))
+                    .sum::<f64>()
+                    / n,
+                seat_depth_m: {
+                    let d: Vec<f64> = of
+                        .iter()
+                        .filter_map(|t| t.seat_depth_m.map(f64::from))
+                        .collect();
+                    (!d.is_empty()).then(|| d.iter().sum::<f64>() / d.len() as f64)
+                },
+            }
+        })
+        .collect()
 }
 
 /// Per start kind, in [`StartKind`] order, the kinds with no trial left out.
@@ -110,12 +164,20 @@ pub fn evaluate(
         c.seed = mix(config.seed, chunk);
         chunk += 1;
         let mut v = VecEnv::new(&c, n, threads, reference.clone())?;
-        let start: Vec<(f32, StartKind)> = v
+        let start: Vec<(f32, StartKind, String, Option<f32>)> = v
             .envs()
             .iter()
             .map(|e| {
                 let d = e.object().0 - e.states().position[0];
-                (Vec3::new(d.x, 0.0, d.z).length(), e.start_kind())
+                let object = e
+                    .furniture()
+                    .map_or_else(|| "box".to_string(), |(a, _)| a.name.clone());
+                (
+                    Vec3::new(d.x, 0.0, d.z).length(),
+                    e.start_kind(),
+                    object,
+                    e.seat_depth_m(),
+                )
             })
             .collect();
         let mut done: Vec<Option<Trial>> = vec![None; n];
@@ -134,6 +196,8 @@ pub fn evaluate(
                         episode_s: info.episode_s,
                         start_distance_m: start[i].0,
                         start: start[i].1,
+                        object: start[i].2.clone(),
+                        seat_depth_m: start[i].3,
                     });
                 }
             }
@@ -181,6 +245,7 @@ pub fn evaluate(
         control_steps: steps,
         wall_s: t0.elapsed().as_secs_f64(),
         by_start: by_start(&results),
+        by_object: by_object(&results),
     };
     Ok((report, results))
 }

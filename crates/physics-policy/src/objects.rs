@@ -3,7 +3,8 @@
 
 use glam::{Quat, Vec3};
 use hsi_core::anchor::{Anchor, AnchorKind};
-use hsi_core::procedural::furniture::{FurnitureKind, FurnitureSpec};
+pub use hsi_core::procedural::furniture::FurnitureKind;
+use hsi_core::procedural::furniture::FurnitureSpec;
 use rand::Rng;
 
 /// A piece of furniture in its own frame (origin at the footprint centre on the floor, Y up).
@@ -28,7 +29,34 @@ impl ObjectAsset {
     pub fn has(&self, kind: AnchorKind) -> bool {
         self.anchors.iter().any(|a| a.kind() == kind)
     }
+
+    /// How far behind its seat's front edge a sit `anchor`'s pelvis point lies, along the
+    /// anchor's facing, in this asset's (unscaled) frame: the front-most vertex within
+    /// [`SEAT_BAND_M`] below the seat surface and [`SEAT_HALF_WIDTH_M`] to either side. Sitting
+    /// down lands the pelvis about a thigh behind the edge (the shipped `sit_enter` clip's
+    /// pelvis travels 0.33 m), so a deeper target asks the character to slide back on the seat:
+    /// the evaluation reports it per object. `None` for other anchors and empty bands.
+    pub fn seat_depth_m(&self, anchor: &Anchor) -> Option<f32> {
+        let Anchor::Sit { pelvis, facing } = *anchor else {
+            return None;
+        };
+        let side = Vec3::Y.cross(facing).normalize_or_zero();
+        self.positions
+            .iter()
+            .filter(|p| {
+                (**p - pelvis).dot(side).abs() <= SEAT_HALF_WIDTH_M
+                    && p.y >= pelvis.y - SEAT_BAND_M
+                    && p.y <= pelvis.y + 0.01
+            })
+            .map(|p| (*p - pelvis).dot(facing))
+            .reduce(f32::max)
+    }
 }
+
+/// Half the width of one seat, metres: the lateral reach of [`ObjectAsset::seat_depth_m`].
+pub const SEAT_HALF_WIDTH_M: f32 = 0.33;
+/// How far below a seat surface [`ObjectAsset::seat_depth_m`] looks for its front edge.
+pub const SEAT_BAND_M: f32 = 0.15;
 
 /// Where episodes get their furniture from.
 #[derive(Debug, Clone, PartialEq)]
@@ -53,9 +81,18 @@ pub fn procedural_kinds(kind: AnchorKind) -> &'static [FurnitureKind] {
     }
 }
 
-/// Draws a procedural piece with an anchor of `kind`.
-pub fn procedural(kind: AnchorKind, rng: &mut impl Rng) -> Option<ObjectAsset> {
-    let kinds = procedural_kinds(kind);
+/// Draws a procedural piece with an anchor of `kind`, of one of `only` (empty: any of
+/// [`procedural_kinds`]).
+pub fn procedural(
+    kind: AnchorKind,
+    only: &[FurnitureKind],
+    rng: &mut impl Rng,
+) -> Option<ObjectAsset> {
+    let kinds = if only.is_empty() {
+        procedural_kinds(kind)
+    } else {
+        only
+    };
     for _ in 0..8 {
         let k = kinds[rng.random_range(0..kinds.len())];
         let spec = FurnitureSpec::sample(k, rng);

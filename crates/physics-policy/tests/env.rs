@@ -592,3 +592,31 @@ fn arrival_starts_stand_turned_away_and_hold_the_reference_while_turning() {
     c.arrival_turn_rad = 4.0;
     assert!(Env::new(c, r).is_err());
 }
+
+#[test]
+fn object_kinds_limit_the_procedural_furniture() {
+    use hsi_core::procedural::furniture::FurnitureKind;
+    let r = shipped();
+    let names = |kinds: Vec<FurnitureKind>| {
+        let mut c = EnvConfig::new(TaskKind::Sit, 5);
+        c.object_kinds = kinds;
+        let v = VecEnv::new(&c, 24, 1, r.clone()).unwrap();
+        let mut n: Vec<String> = v
+            .envs()
+            .iter()
+            .map(|e| e.furniture().unwrap().0.name.clone())
+            .collect();
+        n.sort();
+        n.dedup();
+        n
+    };
+    assert_eq!(
+        names(vec![FurnitureKind::Chair, FurnitureKind::LowStool]),
+        ["chair", "low_stool"]
+    );
+    assert!(names(Vec::new()).len() >= 4, "{:?}", names(Vec::new()));
+    let mut c = EnvConfig::new(TaskKind::Sit, 0);
+    c.object_kinds = vec![FurnitureKind::BedSingle];
+    let e = Env::new(c, r.clone()).err().unwrap().to_string();
+    assert!(e.contains("bed_single") && e.contains("sit"), "{e}");
+}

@@ -91,6 +91,35 @@ fn evaluation_counts_every_trial_once() {
         let fell = of.iter().filter(|t| t.fell).count() as f64 / of.len() as f64;
         assert_eq!(b.fall_rate, fell, "{:?}", b.start);
     }
+    // The per-object rates split the same trials, by the procedural kinds' names.
+    let split: usize = report.by_object.iter().map(|b| b.trials).sum();
+    assert_eq!(split, 6);
+    let kinds = ["armchair", "chair", "l_sofa", "low_stool", "sofa"];
+    assert!(
+        report
+            .by_object
+            .windows(2)
+            .all(|w| w[0].object < w[1].object)
+    );
+    for b in &report.by_object {
+        assert!(kinds.contains(&b.object.as_str()), "{}", b.object);
+        let of: Vec<_> = trials.iter().filter(|t| t.object == b.object).collect();
+        assert_eq!(of.len(), b.trials, "{}", b.object);
+        let d = of
+            .iter()
+            .map(|t| 100.0 * f64::from(t.final_distance_m))
+            .sum::<f64>()
+            / of.len() as f64;
+        assert!((b.final_distance_cm - d).abs() < 1e-9, "{}", b.object);
+        // Every sit target lies on its seat, behind the front edge.
+        assert!(
+            of.iter()
+                .all(|t| t.seat_depth_m.is_some_and(|d| d > 0.05 && d < 2.0)),
+            "{}",
+            b.object
+        );
+        assert!(b.seat_depth_m.is_some());
+    }
     // Hybrid initialisation: some rest-pose starts and some reference starts.
     let mut c16 = c.clone();
     c16.seed = 6;

@@ -2,6 +2,7 @@
 //! `python/train/interphys`. Buffers cross as float32 numpy arrays; all stepping happens in
 //! Rust on its own threads, with the GIL released.
 
+use hsi_physics_policy::objects::FurnitureKind;
 use hsi_physics_policy::reference::ReferenceMotion;
 use hsi_physics_policy::state::CHAR_OBJ_OBS;
 use hsi_physics_policy::{EnvConfig, TaskKind, humanoid::DOF_COUNT};
@@ -29,7 +30,7 @@ struct VecEnv {
 #[pymethods]
 impl VecEnv {
     #[new]
-    #[pyo3(signature = (task, num_envs, seed=0, threads=0, perturb=false, held_out=false, rsi_probability=0.5, episode_s=None, distance_m=None, interaction_start=0.0, interaction_clips=None, tracking=false, track_gait_starts=false, gait_aim=1.0, arrival=0.0, arrival_turn_rad=std::f32::consts::PI, observe_within_m=f32::INFINITY))]
+    #[pyo3(signature = (task, num_envs, seed=0, threads=0, perturb=false, held_out=false, rsi_probability=0.5, episode_s=None, distance_m=None, interaction_start=0.0, interaction_clips=None, tracking=false, track_gait_starts=false, gait_aim=1.0, arrival=0.0, arrival_turn_rad=std::f32::consts::PI, observe_within_m=f32::INFINITY, object_kinds=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         task: &str,
@@ -49,6 +50,7 @@ impl VecEnv {
         arrival: f32,
         arrival_turn_rad: f32,
         observe_within_m: f32,
+        object_kinds: Option<Vec<String>>,
     ) -> PyResult<VecEnv> {
         let kind = TaskKind::parse(task).ok_or_else(|| {
             err(format!(
@@ -66,6 +68,14 @@ impl VecEnv {
         c.arrival_probability = arrival;
         c.arrival_turn_rad = arrival_turn_rad;
         c.observe_within_m = observe_within_m;
+        for name in object_kinds.unwrap_or_default() {
+            let k = FurnitureKind::parse(&name).ok_or_else(|| {
+                err(format!(
+                    "unknown object kind `{name}` (chair, armchair, sofa, l_sofa, low_stool, bed_single, bed_double)"
+                ))
+            })?;
+            c.object_kinds.push(k);
+        }
         c.objects = hsi_physics_policy::objects::ObjectSource::Procedural { held_out };
         if let Some(s) = episode_s {
             c.episode_s = s;

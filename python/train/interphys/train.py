@@ -108,6 +108,10 @@ def parse():
                    help="objects and targets farther than this from the pelvis (m) are observed at"
                         " this distance in their direction (Rust's EnvConfig::observe_within_m;"
                         " default: as they are); the exporter writes it into the model card")
+    p.add_argument("--object-kinds", default="",
+                   help="comma-separated procedural kinds to train on (chair, armchair, sofa, l_sofa,"
+                        " low_stool; default: all of the task's). Evaluations keep them all (Rust's"
+                        " EnvConfig::object_kinds)")
     p.add_argument("--rsi", type=float, default=0.5,
                    help="share of ordinary episodes that start in a frame of the idle and walk clips"
                         " (else standing in the rest pose)")
@@ -149,7 +153,8 @@ def main():
                                tracking=a.w_track > 0, track_gait_starts=a.track_gaits,
                                gait_aim=a.gait_aim, rsi_probability=a.rsi, arrival=a.arrival,
                                arrival_turn_rad=min(a.arrival_turn, math.pi),
-                               observe_within_m=math.inf if a.observe_within is None else a.observe_within)
+                               observe_within_m=math.inf if a.observe_within is None else a.observe_within,
+                               object_kinds=[k for k in a.object_kinds.split(",") if k] or None)
     hidden = tuple(int(x) for x in a.hidden.split(","))
     actor = Actor(env.obs_dim, env.action_dim, hidden, a.log_std)
     critic = Critic(env.obs_dim, hidden)

@@ -54,6 +54,27 @@ impl FurnitureKind {
         FurnitureKind::HighStool,
         FurnitureKind::Box,
     ];
+
+    /// The kind's name, as [`FurnitureSpec::label`] writes it (`chair`, `l_sofa`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            FurnitureKind::Chair => "chair",
+            FurnitureKind::Armchair => "armchair",
+            FurnitureKind::Sofa => "sofa",
+            FurnitureKind::LSofa => "l_sofa",
+            FurnitureKind::BedSingle => "bed_single",
+            FurnitureKind::BedDouble => "bed_double",
+            FurnitureKind::Table => "table",
+            FurnitureKind::LowStool => "low_stool",
+            FurnitureKind::HighStool => "high_stool",
+            FurnitureKind::Box => "box",
+        }
+    }
+
+    /// The kind named `name` ([`FurnitureKind::name`]).
+    pub fn parse(name: &str) -> Option<FurnitureKind> {
+        FurnitureKind::ALL.into_iter().find(|k| k.name() == name)
+    }
 }
 
 /// A fully specified piece: what a scene file stores, and what [`FurnitureSpec::build`] turns
@@ -841,6 +862,17 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn kind_names_match_labels_and_parse_back() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        for kind in FurnitureKind::ALL {
+            assert_eq!(FurnitureSpec::sample(kind, &mut rng).label(), kind.name());
+            assert_eq!(FurnitureKind::parse(kind.name()), Some(kind));
+        }
+        assert_eq!(FurnitureKind::parse("Chair"), None);
+        assert_eq!(FurnitureKind::parse("floor"), None);
     }
 
     #[test]
