@@ -31,31 +31,57 @@ impl ObjectAsset {
     }
 
     /// How far behind its seat's front edge a sit `anchor`'s pelvis point lies, along the
-    /// anchor's facing, in this asset's (unscaled) frame: the front-most vertex within
-    /// [`SEAT_BAND_M`] below the seat surface and [`SEAT_HALF_WIDTH_M`] to either side. Sitting
-    /// down lands the pelvis about a thigh behind the edge (the shipped `sit_enter` clip's
-    /// pelvis travels 0.33 m), so a deeper target asks the character to slide back on the seat:
-    /// the evaluation reports it per object. `None` for other anchors and empty bands.
+    /// anchor's facing, in this asset's (unscaled) frame: walking from the pelvis point towards
+    /// the facing in [`SEAT_DEPTH_STEP_M`] steps, the last point with a surface within
+    /// [`SEAT_BAND_M`] below the seat's height. Sitting down lands the pelvis about a thigh
+    /// behind the edge (the shipped `sit_enter` clip's pelvis travels 0.33 m), so a deeper
+    /// target asks the character to slide back on the seat: the evaluation reports it per
+    /// object. `None` for other anchors and for a point with no surface under it.
     pub fn seat_depth_m(&self, anchor: &Anchor) -> Option<f32> {
         let Anchor::Sit { pelvis, facing } = *anchor else {
             return None;
         };
-        let side = Vec3::Y.cross(facing).normalize_or_zero();
-        self.positions
+        let facing = Vec3::new(facing.x, 0.0, facing.z).normalize_or_zero();
+        let side = Vec3::Y.cross(facing);
+        let (lo, hi) = (pelvis.y - SEAT_BAND_M, pelvis.y + SEAT_DEPTH_STEP_M);
+        // The triangles that can be under the line: at seat height and crossing its side.
+        let near: Vec<[Vec3; 3]> = self
+            .indices
             .iter()
-            .filter(|p| {
-                (**p - pelvis).dot(side).abs() <= SEAT_HALF_WIDTH_M
-                    && p.y >= pelvis.y - SEAT_BAND_M
-                    && p.y <= pelvis.y + 0.01
+            .filter_map(|t| {
+                let tri = t.map(|i| self.positions.get(i as usize).copied());
+                let tri = [tri[0]?, tri[1]?, tri[2]?];
+                let ys = tri.map(|p| p.y);
+                let sides = tri.map(|p| (p - pelvis).dot(side));
+                let over = ys.iter().any(|&y| y <= hi) && ys.iter().any(|&y| y >= lo);
+                let across = sides.iter().any(|&x| x <= 0.0) && sides.iter().any(|&x| x >= 0.0);
+                (over && across).then_some(tri)
             })
-            .map(|p| (*p - pelvis).dot(facing))
-            .reduce(f32::max)
+            .collect();
+        let seated = |t: f32| {
+            let origin = pelvis + facing * t + Vec3::Y * SEAT_DEPTH_STEP_M;
+            let down = Vec3::NEG_Y * (SEAT_BAND_M + SEAT_DEPTH_STEP_M);
+            near.iter().any(|&tri| {
+                hsi_core::geometry::ray_triangle(origin, down, tri).is_some_and(|h| h.t <= 1.0)
+            })
+        };
+        if !seated(0.0) {
+            return None;
+        }
+        let steps = (SEAT_DEPTH_MAX_M / SEAT_DEPTH_STEP_M) as usize;
+        let last = (1..=steps)
+            .take_while(|&i| seated(i as f32 * SEAT_DEPTH_STEP_M))
+            .last()
+            .unwrap_or(0);
+        Some(last as f32 * SEAT_DEPTH_STEP_M)
     }
 }
 
-/// Half the width of one seat, metres: the lateral reach of [`ObjectAsset::seat_depth_m`].
-pub const SEAT_HALF_WIDTH_M: f32 = 0.33;
-/// How far below a seat surface [`ObjectAsset::seat_depth_m`] looks for its front edge.
+/// Resolution of [`ObjectAsset::seat_depth_m`], metres.
+pub const SEAT_DEPTH_STEP_M: f32 = 0.005;
+/// The deepest seat [`ObjectAsset::seat_depth_m`] measures, metres.
+pub const SEAT_DEPTH_MAX_M: f32 = 2.5;
+/// How far below a seat surface [`ObjectAsset::seat_depth_m`] looks for it.
 pub const SEAT_BAND_M: f32 = 0.15;
 
 /// Where episodes get their furniture from.

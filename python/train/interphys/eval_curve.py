@@ -6,7 +6,7 @@
 Each checkpoint (a copy of the run's `checkpoint.pt` taken during training) is exported with the
 run's `config.json` to a temporary policy folder and evaluated on held-out objects (the same
 trials for every checkpoint). The CSV has one row per checkpoint: samples, success_rate,
-mean_episode_s, fall_rate, final_distance_cm.
+mean_episode_s, fall_rate, final_distance_cm and success per object (`success_chair`, ...).
 """
 
 import argparse
@@ -50,11 +50,14 @@ def main():
             r = json.loads(out)
         row = {"samples": samples, "success_rate": r["success_rate"], "mean_episode_s": round(r["mean_episode_s"], 3),
                "fall_rate": r["fall_rate"], "final_distance_cm": round(r["final_distance_cm"], 1)}
+        for b in r.get("by_object", []):
+            row[f"success_{b['object']}"] = round(b["success_rate"], 4)
         print(row, flush=True)
         rows.append(row)
     rows.sort(key=lambda r: r["samples"])
     with open(a.out, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        keys = list(dict.fromkeys(k for r in rows for k in r))
+        w = csv.DictWriter(f, fieldnames=keys, restval="")
         w.writeheader()
         w.writerows(rows)
     print("wrote", a.out)
