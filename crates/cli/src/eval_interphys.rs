@@ -187,15 +187,7 @@ pub fn run(a: InterphysArgs) -> Result<ExitCode> {
         let parts: Vec<String> = report
             .by_start
             .iter()
-            .map(|b| {
-                format!(
-                    "{} {} trials: success {:.1} %, falls {:.1} %",
-                    b.start.name(),
-                    b.trials,
-                    100.0 * b.success_rate,
-                    100.0 * b.fall_rate
-                )
-            })
+            .map(|b| rates_text(b.start.name(), b.trials, b.success_rate, b.fall_rate))
             .collect();
         println!("by start: {}", parts.join("; "));
         println!("by object: {}", by_object_line(&report.by_object));
@@ -214,11 +206,8 @@ fn by_object_line(by: &[ObjectSummary]) -> String {
                 format!(", target {d:.2} m behind the seat's edge")
             });
             format!(
-                "{} {} trials: success {:.1} %, falls {:.1} %, final distance {:.0} cm{depth}",
-                b.object,
-                b.trials,
-                100.0 * b.success_rate,
-                100.0 * b.fall_rate,
+                "{}, final distance {:.0} cm{depth}",
+                rates_text(&b.object, b.trials, b.success_rate, b.fall_rate),
                 b.final_distance_cm
             )
         })
@@ -230,6 +219,15 @@ fn by_object_line(by: &[ObjectSummary]) -> String {
         ));
     }
     parts.join("; ")
+}
+
+/// `NAME N trials: success S %, falls F %`, one group of the "by" lines.
+fn rates_text(name: &str, trials: usize, success_rate: f64, fall_rate: f64) -> String {
+    format!(
+        "{name} {trials} trials: success {:.1} %, falls {:.1} %",
+        100.0 * success_rate,
+        100.0 * fall_rate
+    )
 }
 
 /// Objects named on the text output's "by object" line.

@@ -93,6 +93,13 @@ pub struct ObjectSummary {
     pub seat_depth_m: Option<f64>,
 }
 
+/// Shares of `of` (not empty) that succeeded and that fell.
+fn rates(of: &[&Trial]) -> (f64, f64) {
+    let n = of.len() as f64;
+    let share = |f: fn(&Trial) -> bool| of.iter().filter(|t| f(t)).count() as f64 / n;
+    (share(|t| t.success), share(|t| t.fell))
+}
+
 /// Per object name, sorted by name.
 fn by_object(results: &[Trial]) -> Vec<ObjectSummary> {
     let mut groups: std::collections::BTreeMap<&str, Vec<&Trial>> = Default::default();
@@ -103,11 +110,12 @@ fn by_object(results: &[Trial]) -> Vec<ObjectSummary> {
         .into_iter()
         .map(|(name, of)| {
             let n = of.len() as f64;
+            let (success_rate, fall_rate) = rates(&of);
             ObjectSummary {
                 object: name.to_string(),
                 trials: of.len(),
-                success_rate: of.iter().filter(|t| t.success).count() as f64 / n,
-                fall_rate: of.iter().filter(|t| t.fell).count() as f64 / n,
+                success_rate,
+                fall_rate,
                 final_distance_cm: of
                     .iter()
                     .map(|t| 100.0 * f64::from(t.final_distance_m))
@@ -131,12 +139,14 @@ fn by_start(results: &[Trial]) -> Vec<StartSummary> {
         .into_iter()
         .filter_map(|k| {
             let of: Vec<&Trial> = results.iter().filter(|t| t.start == k).collect();
-            let n = of.len() as f64;
-            (!of.is_empty()).then(|| StartSummary {
-                start: k,
-                trials: of.len(),
-                success_rate: of.iter().filter(|t| t.success).count() as f64 / n,
-                fall_rate: of.iter().filter(|t| t.fell).count() as f64 / n,
+            (!of.is_empty()).then(|| {
+                let (success_rate, fall_rate) = rates(&of);
+                StartSummary {
+                    start: k,
+                    trials: of.len(),
+                    success_rate,
+                    fall_rate,
+                }
             })
         })
         .collect()
@@ -164,20 +174,25 @@ pub fn evaluate(
         c.seed = mix(config.seed, chunk);
         chunk += 1;
         let mut v = VecEnv::new(&c, n, threads, reference.clone())?;
-        let start: Vec<(f32, StartKind, String, Option<f32>)> = v
+        // Each trial as it starts; the outcome is filled in when its episode ends.
+        let start: Vec<Trial> = v
             .envs()
             .iter()
             .map(|e| {
                 let d = e.object().0 - e.states().position[0];
-                let object = e
-                    .furniture()
-                    .map_or_else(|| "box".to_string(), |(a, _)| a.name.clone());
-                (
-                    Vec3::new(d.x, 0.0, d.z).length(),
-                    e.start_kind(),
-                    object,
-                    e.seat_depth_m(),
-                )
+                Trial {
+                    success: false,
+                    execution_time_s: None,
+                    final_distance_m: f32::NAN,
+                    fell: false,
+                    episode_s: 0.0,
+                    start_distance_m: Vec3::new(d.x, 0.0, d.z).length(),
+                    start: e.start_kind(),
+                    object: e
+                        .furniture()
+                        .map_or_else(|| "box".to_string(), |(a, _)| a.name.clone()),
+                    seat_depth_m: e.seat_depth_m(),
+                }
             })
             .collect();
         let mut done: Vec<Option<Trial>> = vec![None; n];
@@ -194,10 +209,7 @@ pub fn evaluate(
                         final_distance_m: info.goal_distance_m,
                         fell: !info.truncated,
                         episode_s: info.episode_s,
-                        start_distance_m: start[i].0,
-                        start: start[i].1,
-                        object: start[i].2.clone(),
-                        seat_depth_m: start[i].3,
+                        ..start[i].clone()
                     });
                 }
             }

@@ -70,8 +70,10 @@ impl VecEnv {
         c.observe_within_m = observe_within_m;
         for name in object_kinds.unwrap_or_default() {
             let k = FurnitureKind::parse(&name).ok_or_else(|| {
+                let known: Vec<&str> = FurnitureKind::ALL.iter().map(|k| k.name()).collect();
                 err(format!(
-                    "unknown object kind `{name}` (chair, armchair, sofa, l_sofa, low_stool, bed_single, bed_double)"
+                    "unknown object kind `{name}` ({})",
+                    known.join(", ")
                 ))
             })?;
             c.object_kinds.push(k);

@@ -55,7 +55,7 @@ impl FurnitureKind {
         FurnitureKind::Box,
     ];
 
-    /// The kind's name, as [`FurnitureSpec::label`] writes it (`chair`, `l_sofa`, ...).
+    /// The kind's name (`chair`, `l_sofa`, ...), also [`FurnitureSpec::label`]'s.
     pub fn name(self) -> &'static str {
         match self {
             FurnitureKind::Chair => "chair",
@@ -751,20 +751,22 @@ impl FurnitureSpec {
 
     /// A short name for object names (`sofa`, `bed_double`, ...).
     pub fn label(&self) -> &'static str {
-        match self {
-            FurnitureSpec::Chair(_) => "chair",
-            FurnitureSpec::Armchair(_) => "armchair",
-            FurnitureSpec::Sofa(_) => "sofa",
-            FurnitureSpec::LSofa(_) => "l_sofa",
-            FurnitureSpec::Bed(b) if b.double => "bed_double",
-            FurnitureSpec::Bed(_) => "bed_single",
-            FurnitureSpec::Table(_) => "table",
-            FurnitureSpec::LowStool(_) => "low_stool",
-            FurnitureSpec::HighStool(_) => "high_stool",
-            FurnitureSpec::Box(_) => "box",
-            FurnitureSpec::Floor(_) => "floor",
-            FurnitureSpec::Wall(_) => "wall",
-        }
+        use FurnitureKind as K;
+        let kind = match self {
+            FurnitureSpec::Chair(_) => K::Chair,
+            FurnitureSpec::Armchair(_) => K::Armchair,
+            FurnitureSpec::Sofa(_) => K::Sofa,
+            FurnitureSpec::LSofa(_) => K::LSofa,
+            FurnitureSpec::Bed(b) if b.double => K::BedDouble,
+            FurnitureSpec::Bed(_) => K::BedSingle,
+            FurnitureSpec::Table(_) => K::Table,
+            FurnitureSpec::LowStool(_) => K::LowStool,
+            FurnitureSpec::HighStool(_) => K::HighStool,
+            FurnitureSpec::Box(_) => K::Box,
+            FurnitureSpec::Floor(_) => return "floor",
+            FurnitureSpec::Wall(_) => return "wall",
+        };
+        kind.name()
     }
 
     /// Rejects parameters outside the documented ranges, naming the parameter.
