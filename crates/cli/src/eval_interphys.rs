@@ -55,6 +55,12 @@ pub struct InterphysArgs {
     /// dissertation's 1-10 m by default; a nearer range is a diagnostic, not Table 6.1).
     #[arg(long, default_value = "1,10", value_parser = parse_range)]
     pub distance: (f32, f32),
+    /// Sit: move targets deeper than this behind their seat's front edge (metres) forward to
+    /// it. Off by default (the benchmark: targets where the furniture's anchors put them, up
+    /// to 0.6 m deep on sofas); `0.35` is where the shipped seated clip's legs fit
+    /// (`SEATED_CLIP_DEPTH_M`), a second benchmark for deep seats.
+    #[arg(long)]
+    pub sit_depth_max: Option<f32>,
     /// The furniture folder's files are in centimetres.
     #[arg(long)]
     pub scale_cm: bool,
@@ -100,6 +106,12 @@ pub fn run(a: InterphysArgs) -> Result<ExitCode> {
     let mut config = EnvConfig::new(task, a.seed);
     config.perturb = a.perturb;
     config.distance_m = a.distance;
+    if let Some(d) = a.sit_depth_max {
+        if task != TaskKind::Sit {
+            bail!("--sit-depth-max applies to the sit task only");
+        }
+        config.sit_depth_max_m = d;
+    }
     config.objects = if a.objects == "heldout" {
         ObjectSource::Procedural { held_out: true }
     } else {
@@ -165,9 +177,13 @@ pub fn run(a: InterphysArgs) -> Result<ExitCode> {
                 .unwrap_or_else(|| "n/a".into())
         };
         println!(
-            "interphys {}{}: {} trials, seed {}, objects {} at {}-{} m, policy {policy_name}",
+            "interphys {}{}{}: {} trials, seed {}, objects {} at {}-{} m, policy {policy_name}",
             report.task,
             if report.perturb { " (perturbed)" } else { "" },
+            report
+                .sit_depth_max_m
+                .map(|d| format!(" (targets at most {d} m deep)"))
+                .unwrap_or_default(),
             report.trials,
             report.seed,
             report.objects,

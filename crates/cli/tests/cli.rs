@@ -979,6 +979,68 @@ fn eval_interphys_names_skipped_objects_in_one_line() {
 }
 
 #[test]
+fn eval_interphys_caps_sit_targets_on_request() {
+    let dir = tmp("interphys_cap");
+    let trials = dir.join("trials.json");
+    let out = hsi_ok(&[
+        "eval",
+        "interphys",
+        "--task",
+        "sit",
+        "--trials",
+        "8",
+        "--seed",
+        "3",
+        "--policy",
+        "zero",
+        "--sit-depth-max",
+        "0.25",
+        "--output",
+        trials.to_str().unwrap(),
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["sit_depth_max_m"], 0.25);
+    let t: serde_json::Value = serde_json::from_slice(&std::fs::read(&trials).unwrap()).unwrap();
+    for trial in t["trials"].as_array().unwrap() {
+        let d = trial["seat_depth_m"].as_f64().unwrap();
+        assert!(d > 0.05 && d <= 0.25 + 1e-6, "{trial}");
+        let o: Vec<f64> = serde_json::from_value(trial["final_seat_offset_m"].clone()).unwrap();
+        let len = o.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let want = trial["final_distance_m"].as_f64().unwrap();
+        assert!((len - want).abs() < 1e-4, "{trial}");
+    }
+    // Off by default; and not a lie option.
+    let out = hsi_ok(&[
+        "eval",
+        "interphys",
+        "--task",
+        "sit",
+        "--trials",
+        "1",
+        "--policy",
+        "zero",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["sit_depth_max_m"].is_null(), "{v}");
+    let out = hsi(&[
+        "eval",
+        "interphys",
+        "--task",
+        "lie",
+        "--trials",
+        "1",
+        "--policy",
+        "zero",
+        "--sit-depth-max",
+        "0.3",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("sit task only"));
+}
+
+#[test]
 fn eval_interphys_rejects_bad_policies_and_objects() {
     let out = hsi(&[
         "eval",
@@ -1014,6 +1076,8 @@ fn eval_interphys_rejects_bad_policies_and_objects() {
         ("--observe-within=0", "observe_within_m"),
         ("--observe-within=-2", "observe_within_m"),
         ("--observe-within=NaN", "observe_within_m"),
+        ("--sit-depth-max=0", "sit_depth_max_m"),
+        ("--sit-depth-max=NaN", "sit_depth_max_m"),
     ] {
         let out = hsi(&[
             "eval",

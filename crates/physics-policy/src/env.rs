@@ -46,6 +46,14 @@ pub const ARRIVAL_S_PER_RAD: f32 = 0.5;
 
 /// A cycle slower than this is a loop in place (an idle), not a gait to follow, m/s.
 pub const MIN_GAIT_M_S: f32 = 0.3;
+/// How far behind a seat's front edge the shipped seated clip (`sit_idle`) puts the pelvis
+/// with its legs clear of the seat: seated starts on deeper targets are moved forward to about
+/// here before the legs stop passing through the seat's front (0.35-0.37 m on sofas and
+/// armchairs, `tests/env.rs`). [`EnvConfig::sit_depth_max_m`] can cap targets at it.
+pub const SEATED_CLIP_DEPTH_M: f32 = 0.35;
+/// [`EnvConfig::front_approach_m`]: a pelvis this far ahead of the sit target, along the
+/// seat's facing, is in front of the seat (metres).
+pub const FRONT_ZONE_M: f32 = 0.3;
 
 /// What an episode's tracking reward follows.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -99,6 +107,17 @@ pub struct EnvConfig {
     /// [`crate::objects::procedural_kinds`]): a training choice, e.g. seats a sit-down clip
     /// can reach; evaluations keep them all.
     pub object_kinds: Vec<FurnitureKind>,
+    /// Sit targets deeper than this behind their seat's front edge are moved forward, along
+    /// the seat's facing, to this depth (infinite: where the furniture's anchor puts them, the
+    /// default and the benchmark). [`SEATED_CLIP_DEPTH_M`] is where the shipped seated clip's
+    /// legs fit: an alternative benchmark for deep sofas, reported beside the default.
+    pub sit_depth_max_m: f32,
+    /// Training shaping for sit, off (0) by default and in evaluations: while the pelvis is
+    /// not in front of the seat, the reward's far term walks to a point this far (metres) in
+    /// front of the target instead of to the object's centre. Without it a character that
+    /// reaches a chair or sofa from behind stops at the backrest, where walking round pays no
+    /// more than standing (`crates/physics-policy/README.md`).
+    pub front_approach_m: f32,
     /// Object distance from the character's start, metres.
     pub distance_m: (f32, f32),
     /// Objects and carry targets farther than this from the pelvis are observed at this
@@ -139,6 +158,8 @@ impl EnvConfig {
             track_gait_starts: false,
             gait_aim_probability: 1.0,
             object_kinds: Vec::new(),
+            sit_depth_max_m: f32::INFINITY,
+            front_approach_m: 0.0,
             distance_m: (1.0, 10.0),
             observe_within_m: f32::INFINITY,
             scale: (0.8, 1.2),
@@ -207,6 +228,18 @@ impl EnvConfig {
                 self.rsi_probability
             )));
         }
+        if self.sit_depth_max_m.is_nan() || self.sit_depth_max_m <= 0.0 {
+            return Err(PolicyError::Config(format!(
+                "sit_depth_max_m {} must be positive",
+                self.sit_depth_max_m
+            )));
+        }
+        if !(0.0..=3.0).contains(&self.front_approach_m) {
+            return Err(PolicyError::Config(format!(
+                "front_approach_m {} must lie in [0, 3] metres",
+                self.front_approach_m
+            )));
+        }
         let allowed = crate::objects::procedural_kinds(anchor_kind(self.task));
         if let Some(k) = self.object_kinds.iter().find(|k| !allowed.contains(k)) {
             let names: Vec<&str> = allowed.iter().map(|k| k.name()).collect();
@@ -250,6 +283,10 @@ pub struct StepInfo {
     pub first_success_s: Option<f32>,
     /// Current goal distance (precision when the episode ends), metres.
     pub goal_distance_m: f32,
+    /// Sit: the pelvis less the target in the seat's frame, metres: `x` to the sitter's
+    /// left, `y` up, `z` forward (towards the seat's front edge). Where a near miss sits, stands
+    /// or stops; `None` for the other tasks.
+    pub seat_offset_m: Option<Vec3>,
     /// The physics state was not finite (the episode was reset).
     pub exploded: bool,
     /// Seconds into the episode at this step (before any reset): how long the character
@@ -449,6 +486,36 @@ impl Env {
     /// goals; see [`ObjectAsset::seat_depth_m`]).
     pub fn seat_depth_m(&self) -> Option<f32> {
         self.seat_depth_m
+    }
+
+    /// With [`EnvConfig::front_approach_m`], while the pelvis is not yet in front of the seat
+    /// (less than [`FRONT_ZONE_M`] ahead of the target along the seat's facing), the point the
+    /// sit reward's far term walks to: that far in front of the target. `None` otherwise (the
+    /// far term walks to the object's centre, as specified).
+    pub fn front_approach_point(&self) -> Option<Vec3> {
+        let (Goal::Furniture { pelvis, .. }, Some(Anchor::Sit { facing, .. })) =
+            (self.goal, self.anchor)
+        else {
+            return None;
+        };
+        let ahead = self.config.front_approach_m;
+        if ahead <= 0.0 || self.seat_offset_m()?.z >= FRONT_ZONE_M {
+            return None;
+        }
+        Some(pelvis + Vec3::new(facing.x, 0.0, facing.z).normalize_or_zero() * ahead)
+    }
+
+    /// [`StepInfo::seat_offset_m`] now.
+    pub fn seat_offset_m(&self) -> Option<Vec3> {
+        let (Goal::Furniture { pelvis, .. }, Some(Anchor::Sit { facing, .. })) =
+            (self.goal, self.anchor)
+        else {
+            return None;
+        };
+        let forward = Vec3::new(facing.x, 0.0, facing.z).normalize_or_zero();
+        let left = Vec3::Y.cross(forward);
+        let d = self.states.position[0] - pelvis;
+        Some(Vec3::new(d.dot(left), d.y, d.dot(forward)))
     }
 
     /// The furniture of this episode and where it stands (sit and lie).
@@ -729,12 +796,20 @@ impl Env {
         let Some(&&anchor) = anchors.get(self.rng.random_range(0..anchors.len().max(1))) else {
             return;
         };
-        let world = anchor.transformed(&placement.matrix());
+        let mut world = anchor.transformed(&placement.matrix());
+        let mut depth = asset.seat_depth_m(&anchor).map(|d| d * placement.scale);
+        if let (Some(d), Anchor::Sit { pelvis, facing }) = (depth, &mut world) {
+            let max = self.config.sit_depth_max_m;
+            if d > max {
+                *pelvis += Vec3::new(facing.x, 0.0, facing.z).normalize_or_zero() * (d - max);
+                depth = Some(max);
+            }
+        }
         let c = placement.apply(center);
         self.goal = task::goal_for_anchor(&world, c, size * placement.scale, placement.rotation);
         self.object = (c, placement.rotation);
         self.anchor = Some(world);
-        self.seat_depth_m = asset.seat_depth_m(&anchor).map(|d| d * placement.scale);
+        self.seat_depth_m = depth;
         self.asset = Some((asset, placement));
     }
 
@@ -826,7 +901,10 @@ impl Env {
                 pelvis,
                 head: None,
                 ..
-            } => task::sit_reward(&self.states, center, pelvis),
+            } => {
+                let walk_to = self.front_approach_point().unwrap_or(center);
+                task::sit_reward(&self.states, walk_to, pelvis)
+            }
             Goal::Furniture {
                 center,
                 pelvis,
@@ -857,6 +935,7 @@ impl Env {
         }
         info.goal_distance_m =
             task::goal_distance(&self.goal, &self.states, bx.map(|b| b.position));
+        info.seat_offset_m = self.seat_offset_m();
         info.success = info.goal_distance_m < task::success_radius(self.config.task);
         if info.success && self.first_success_s.is_none() {
             self.first_success_s = Some(self.time_s());

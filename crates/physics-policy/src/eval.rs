@@ -37,6 +37,10 @@ pub struct Trial {
     /// How far the sit target lies behind the seat's front edge, metres (sit only; see
     /// [`crate::objects::ObjectAsset::seat_depth_m`]).
     pub seat_depth_m: Option<f32>,
+    /// Sit: where the pelvis ended against the target, metres, `[left, up, forward]` in the
+    /// seat's frame ([`crate::env::StepInfo::seat_offset_m`]): a near miss on the seat's
+    /// front edge has `forward` > 0 and `up` near 0, one standing in front of it `up` > 0.3.
+    pub final_seat_offset_m: Option<[f32; 3]>,
 }
 
 /// The report (`hsi eval interphys --json` prints it).
@@ -51,6 +55,9 @@ pub struct EvalReport {
     pub distance_m: (f32, f32),
     /// Objects observed within this range ([`EnvConfig::observe_within_m`]; none: as they are).
     pub observe_within_m: Option<f32>,
+    /// Sit targets capped at this depth behind the seat's front edge
+    /// ([`EnvConfig::sit_depth_max_m`]; none: as anchored, the benchmark).
+    pub sit_depth_max_m: Option<f32>,
     pub success_rate: f64,
     /// Mean time to the first success over successful trials, seconds.
     pub execution_time_s: Option<f64>,
@@ -192,6 +199,7 @@ pub fn evaluate(
                         .furniture()
                         .map_or_else(|| "box".to_string(), |(a, _)| a.name.clone()),
                     seat_depth_m: e.seat_depth_m(),
+                    final_seat_offset_m: None,
                 }
             })
             .collect();
@@ -209,6 +217,7 @@ pub fn evaluate(
                         final_distance_m: info.goal_distance_m,
                         fell: !info.truncated,
                         episode_s: info.episode_s,
+                        final_seat_offset_m: info.seat_offset_m.map(|o| o.to_array()),
                         ..start[i].clone()
                     });
                 }
@@ -236,6 +245,7 @@ pub fn evaluate(
         },
         distance_m: config.distance_m,
         observe_within_m: Some(config.observe_within_m).filter(|m| m.is_finite()),
+        sit_depth_max_m: Some(config.sit_depth_max_m).filter(|m| m.is_finite()),
         success_rate: ok.len() as f64 / n,
         execution_time_s: mean(
             ok.iter()

@@ -620,3 +620,136 @@ fn object_kinds_limit_the_procedural_furniture() {
     let e = Env::new(c, r.clone()).err().unwrap().to_string();
     assert!(e.contains("bed_single") && e.contains("sit"), "{e}");
 }
+
+#[test]
+fn seat_offsets_tell_seated_from_standing_in_front() {
+    // The offset is the pelvis-to-target vector in the seat's frame: its length is the goal
+    // distance; a seated start sits on the target or, on a seat deeper than the clip's legs
+    // allow, in front of it at SEATED_CLIP_DEPTH_M; one standing in front of the seat is forward
+    // and up. Capping the targets at that depth puts the seated starts on them.
+    use hsi_physics_policy::env::SEATED_CLIP_DEPTH_M;
+    let r = shipped();
+    let mut obs = Vec::new();
+    let mut amp = vec![0.0; 114];
+    let mut moved = 0;
+    for seed in 0..8 {
+        for (clip, arrival, cap) in [
+            ("sit_idle", 0.0, f32::INFINITY),
+            ("sit_idle", 0.0, SEATED_CLIP_DEPTH_M),
+            ("sit_enter", 1.0, f32::INFINITY),
+        ] {
+            let mut c = EnvConfig::new(TaskKind::Sit, seed);
+            c.interaction_start_probability = 1.0;
+            c.interaction_clips = vec![clip.into()];
+            c.arrival_probability = arrival;
+            c.arrival_turn_rad = 0.0;
+            c.sit_depth_max_m = cap;
+            let mut e = Env::new(c, r.clone()).unwrap();
+            obs.resize(e.obs_dim(), 0.0);
+            let o = e.seat_offset_m().unwrap();
+            let depth = e.seat_depth_m().unwrap();
+            assert!(depth <= cap, "{seed}: {depth} deeper than {cap}");
+            let mut a = [0.0; DOF_COUNT];
+            e.reference_action(&mut a);
+            let info = e.step(&a, &mut obs, &mut amp).unwrap();
+            let after = info.seat_offset_m.unwrap();
+            assert!(
+                (after.length() - info.goal_distance_m).abs() < 1e-4,
+                "{seed} {clip}: {after} against {}",
+                info.goal_distance_m
+            );
+            assert!(o.x.abs() < 0.05, "{seed} {clip}: off to the side {o}");
+            if clip == "sit_idle" {
+                assert!(o.y.abs() < 0.1, "{seed}: seated start {o}");
+                if o.z > 0.01 {
+                    moved += 1;
+                    assert!(cap.is_infinite(), "{seed}: capped start moved {o}");
+                    let at = depth - o.z;
+                    assert!((0.3..0.4).contains(&at), "{seed}: seated {at} m deep");
+                } else {
+                    assert!(depth < SEATED_CLIP_DEPTH_M + 0.05, "{seed}: {depth}");
+                }
+            } else {
+                assert!(o.z > 0.1 && o.y > 0.2, "{seed}: standing start {o}");
+            }
+        }
+    }
+    assert!(
+        moved >= 3,
+        "only {moved} of 8 seats were deeper than the clip"
+    );
+    let mut c = EnvConfig::new(TaskKind::Lie, 0);
+    c.interaction_start_probability = 1.0;
+    let e = Env::new(c, r.clone()).unwrap();
+    assert_eq!(e.seat_offset_m(), None);
+    let e = Env::new(EnvConfig::new(TaskKind::Carry, 0), r.clone()).unwrap();
+    assert_eq!(e.seat_offset_m(), None);
+    for bad in [0.0, -1.0, f32::NAN] {
+        let mut c = EnvConfig::new(TaskKind::Sit, 0);
+        c.sit_depth_max_m = bad;
+        let err = Env::new(c, r.clone()).err().unwrap().to_string();
+        assert!(err.contains("sit_depth_max_m"), "{err}");
+    }
+}
+
+#[test]
+fn front_approach_walks_characters_behind_the_seat_round_to_its_front() {
+    // The shaping only changes where the far term walks to, and only for a pelvis not yet in
+    // front of the seat: there the reward is the sit reward towards the approach point; in
+    // front it is the specified one. Same seed, same episode otherwise.
+    use hsi_physics_policy::env::FRONT_ZONE_M;
+    use hsi_physics_policy::task::sit_reward;
+    let r = shipped();
+    let (mut behind, mut ahead) = (0, 0);
+    let mut obs = Vec::new();
+    let mut amp = vec![0.0; 114];
+    for seed in 0..24 {
+        let mut c = EnvConfig::new(TaskKind::Sit, seed);
+        c.distance_m = (1.0, 2.5);
+        let mut plain = Env::new(c.clone(), r.clone()).unwrap();
+        c.front_approach_m = 0.6;
+        let mut shaped = Env::new(c, r.clone()).unwrap();
+        obs.resize(plain.obs_dim(), 0.0);
+        let a = [0.0; DOF_COUNT];
+        let p = plain.step(&a, &mut obs, &mut amp).unwrap();
+        let s = shaped.step(&a, &mut obs, &mut amp).unwrap();
+        assert_eq!(plain.states().position, shaped.states().position, "{seed}");
+        let o = shaped.seat_offset_m().unwrap();
+        let Goal::Furniture { pelvis, center, .. } = *shaped.goal() else {
+            panic!("{seed}: not a furniture goal");
+        };
+        if o.z >= FRONT_ZONE_M {
+            ahead += 1;
+            assert_eq!(p.reward, s.reward, "{seed}: in front, {o}");
+            assert_eq!(shaped.front_approach_point(), None, "{seed}");
+        } else {
+            behind += 1;
+            // 0.6 m in front of the target: where the pelvis's offset from the target, less
+            // 0.6 m forward, puts it.
+            let point = shaped.front_approach_point().unwrap();
+            let pos = shaped.states().position[0];
+            let want = Vec3::new(o.x, o.y, o.z - 0.6).length();
+            assert!((pos.distance(point) - want).abs() < 1e-4, "{seed}");
+            assert!((point.y - pelvis.y).abs() < 1e-6, "{seed}");
+            assert_eq!(
+                s.reward,
+                sit_reward(shaped.states(), point, pelvis),
+                "{seed}"
+            );
+            assert_eq!(
+                p.reward,
+                sit_reward(plain.states(), center, pelvis),
+                "{seed}"
+            );
+            assert_ne!(p.reward, s.reward, "{seed}");
+        }
+    }
+    assert!(
+        behind >= 3 && ahead >= 3,
+        "{behind} behind, {ahead} in front"
+    );
+    let mut c = EnvConfig::new(TaskKind::Sit, 0);
+    c.front_approach_m = -0.1;
+    let err = Env::new(c, r).err().unwrap().to_string();
+    assert!(err.contains("front_approach_m"), "{err}");
+}

@@ -120,6 +120,11 @@ fn evaluation_counts_every_trial_once() {
         );
         assert!(b.seat_depth_m.is_some());
     }
+    // The final seat offset is the final distance, in the seat's frame.
+    for t in &trials {
+        let o = glam::Vec3::from_array(t.final_seat_offset_m.unwrap());
+        assert!((o.length() - t.final_distance_m).abs() < 1e-4, "{o}");
+    }
     // Hybrid initialisation: some rest-pose starts and some reference starts.
     let mut c16 = c.clone();
     c16.seed = 6;

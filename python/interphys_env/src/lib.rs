@@ -30,7 +30,7 @@ struct VecEnv {
 #[pymethods]
 impl VecEnv {
     #[new]
-    #[pyo3(signature = (task, num_envs, seed=0, threads=0, perturb=false, held_out=false, rsi_probability=0.5, episode_s=None, distance_m=None, interaction_start=0.0, interaction_clips=None, tracking=false, track_gait_starts=false, gait_aim=1.0, arrival=0.0, arrival_turn_rad=std::f32::consts::PI, observe_within_m=f32::INFINITY, object_kinds=None))]
+    #[pyo3(signature = (task, num_envs, seed=0, threads=0, perturb=false, held_out=false, rsi_probability=0.5, episode_s=None, distance_m=None, interaction_start=0.0, interaction_clips=None, tracking=false, track_gait_starts=false, gait_aim=1.0, arrival=0.0, arrival_turn_rad=std::f32::consts::PI, observe_within_m=f32::INFINITY, object_kinds=None, sit_depth_max_m=f32::INFINITY, front_approach_m=0.0))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         task: &str,
@@ -51,6 +51,8 @@ impl VecEnv {
         arrival_turn_rad: f32,
         observe_within_m: f32,
         object_kinds: Option<Vec<String>>,
+        sit_depth_max_m: f32,
+        front_approach_m: f32,
     ) -> PyResult<VecEnv> {
         let kind = TaskKind::parse(task).ok_or_else(|| {
             err(format!(
@@ -68,6 +70,8 @@ impl VecEnv {
         c.arrival_probability = arrival;
         c.arrival_turn_rad = arrival_turn_rad;
         c.observe_within_m = observe_within_m;
+        c.sit_depth_max_m = sit_depth_max_m;
+        c.front_approach_m = front_approach_m;
         for name in object_kinds.unwrap_or_default() {
             let k = FurnitureKind::parse(&name).ok_or_else(|| {
                 let known: Vec<&str> = FurnitureKind::ALL.iter().map(|k| k.name()).collect();

@@ -29,6 +29,8 @@ def main():
     p.add_argument("--trials", type=int, default=512)
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--distance", default="1,10")
+    p.add_argument("--sit-depth-max", type=float, default=None,
+                   help="passed to hsi eval interphys (sit targets capped at this depth; default: off)")
     p.add_argument("--out", required=True)
     a = p.parse_args()
     rows = []
@@ -45,7 +47,8 @@ def main():
                            check=True, stdout=subprocess.DEVNULL)
             task = json.load(open(os.path.join(run, "config.json")))["task"]
             out = subprocess.run([a.hsi, "eval", "interphys", "--task", task, "--policy", pol, "--trials",
-                                  str(a.trials), "--seed", str(a.seed), "--distance", a.distance, "--json"],
+                                  str(a.trials), "--seed", str(a.seed), "--distance", a.distance, "--json"]
+                                 + ([] if a.sit_depth_max is None else ["--sit-depth-max", str(a.sit_depth_max)]),
                                  check=True, capture_output=True, text=True).stdout
             r = json.loads(out)
         row = {"samples": samples, "success_rate": r["success_rate"], "mean_episode_s": round(r["mean_episode_s"], 3),

@@ -112,6 +112,14 @@ def parse():
                    help="comma-separated procedural kinds to train on (chair, armchair, sofa, l_sofa,"
                         " low_stool; default: all of the task's). Evaluations keep them all (Rust's"
                         " EnvConfig::object_kinds)")
+    p.add_argument("--sit-depth-max", type=float, default=None,
+                   help="sit targets deeper than this behind the seat's front edge (m) are moved"
+                        " forward to it (Rust's EnvConfig::sit_depth_max_m; default: as anchored,"
+                        " the benchmark; 0.35 is where the seated clip's legs fit)")
+    p.add_argument("--front-approach", type=float, default=0.0,
+                   help="sit shaping: while the pelvis is not in front of the seat, the far term walks"
+                        " to a point this far (m) in front of the target instead of the object's centre"
+                        " (Rust's EnvConfig::front_approach_m; 0: off, the specified reward)")
     p.add_argument("--rsi", type=float, default=0.5,
                    help="share of ordinary episodes that start in a frame of the idle and walk clips"
                         " (else standing in the rest pose)")
@@ -154,7 +162,9 @@ def main():
                                gait_aim=a.gait_aim, rsi_probability=a.rsi, arrival=a.arrival,
                                arrival_turn_rad=min(a.arrival_turn, math.pi),
                                observe_within_m=math.inf if a.observe_within is None else a.observe_within,
-                               object_kinds=[k for k in a.object_kinds.split(",") if k] or None)
+                               object_kinds=[k for k in a.object_kinds.split(",") if k] or None,
+                               sit_depth_max_m=math.inf if a.sit_depth_max is None else a.sit_depth_max,
+                               front_approach_m=a.front_approach)
     hidden = tuple(int(x) for x in a.hidden.split(","))
     actor = Actor(env.obs_dim, env.action_dim, hidden, a.log_std)
     critic = Critic(env.obs_dim, hidden)
