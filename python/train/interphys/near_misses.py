@@ -1,20 +1,29 @@
 """Where the sit trials that neither succeed nor fall end up, from `hsi eval interphys --output` files.
 
 Each trial's `final_seat_offset_m` is the pelvis less the target in the seat's frame (left, up,
-forward towards the front edge). A trial that ran out of time with the pelvis within
-`--seated-up` of the target's height sat down, but elsewhere: on the front edge (forward), off to a
-side, or behind. One higher than `--standing-up` stands (in front of the seat or beside it).
+forward towards the front edge). A trial that ran out of time is behind the target (more than
+0.1 m back: at the backrest), beside it (more than 0.3 m aside) or in front of it or over the seat;
+with its pelvis within `--seated-up` of the target's height it sat down elsewhere, higher than
+`--standing-up` it stands.
 
-    python -m python.train.interphys.near_misses --trials /tmp/sit_trials.json [--json] \
-        [--plot docs/img/interphys_sit_near_misses.png]
+    python -m python.train.interphys.near_misses --trials /tmp/a_trials.json [/tmp/b_trials.json ...] \
+        [--labels A B ...] [--json] [--plot docs/img/interphys_sit_near_misses.png]
 
 `--plot` draws the trials that ran out of time from above, in each seat's frame (the target at
-the origin, the seat's front edge up the page), coloured by the pelvis's height above the target.
+the origin, the seat's front edge up the page), coloured by the pelvis's height above the target:
+one row per trials file.
 """
 
 import argparse
 import json
 import statistics
+import sys
+
+
+# A timed-out pelvis this far behind the target (m) stopped at the back of the seat; one this far to a
+# side of it, not behind, stopped beside the seat; the rest are in front of it or over it.
+BEHIND_M = 0.1
+BESIDE_M = 0.3
 
 
 def summarize(trials, seated_up, standing_up):
@@ -26,6 +35,9 @@ def summarize(trials, seated_up, standing_up):
         ts = rows[obj]
         up = [t for t in ts if not t["success"] and not t["fell"] and t.get("final_seat_offset_m")]
         seated = [t for t in up if abs(t["final_seat_offset_m"][1]) < seated_up]
+        behind = [t for t in up if t["final_seat_offset_m"][2] < -BEHIND_M]
+        beside = [t for t in up if t not in behind and abs(t["final_seat_offset_m"][0]) > BESIDE_M]
+        in_front = [t for t in up if t not in behind and t not in beside]
         standing = [t for t in up if t["final_seat_offset_m"][1] > standing_up]
 
         def med(xs, i):
@@ -45,39 +57,52 @@ def summarize(trials, seated_up, standing_up):
             "standing": len(standing),
             "standing_median_forward_m": med(standing, 2),
             "between": len(up) - len(seated) - len(standing),
+            "behind": len(behind),
+            "beside": len(beside),
+            "in_front": len(in_front),
+            "in_front_median_distance_m": round(statistics.median(t["final_distance_m"] for t in in_front), 3)
+            if in_front else None,
         })
     return out
 
 
-def plot(trials, path):
+def plot(runs, path):
+    """`runs`: (label, trials) pairs, one row of panels each, one panel per object."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    objects = sorted({t["object"] for t in trials})
-    fig, axes = plt.subplots(1, len(objects), figsize=(3.2 * len(objects), 3.8), sharey=True)
-    axes = [axes] if len(objects) == 1 else axes
-    for ax, obj in zip(axes, objects):
-        ts = [t for t in trials if t["object"] == obj and t.get("final_seat_offset_m")]
-        up = [t for t in ts if not t["success"] and not t["fell"]]
-        depth = statistics.median(t["seat_depth_m"] for t in ts if t.get("seat_depth_m") is not None)
-        sc = ax.scatter([-t["final_seat_offset_m"][0] for t in up], [t["final_seat_offset_m"][2] for t in up],
-                        c=[t["final_seat_offset_m"][1] for t in up], s=4, cmap="viridis", vmin=0.0, vmax=0.45)
-        ax.axhline(depth, color="0.5", lw=0.8, ls="--")
-        ax.add_patch(plt.Circle((0, 0), 0.2, fill=False, color="red", lw=0.8))
-        ax.set_title(f"{obj}: {len(up)} of {len(ts)} timed out", fontsize=9)
-        ax.set_xlim(-1.5, 1.5)
-        ax.set_ylim(-1.5, 1.5)
-        ax.set_aspect("equal")
+    objects = sorted({t["object"] for _, trials in runs for t in trials})
+    fig, axes = plt.subplots(len(runs), len(objects), figsize=(3.0 * len(objects), 3.0 * len(runs)),
+                             sharex=True, sharey=True, squeeze=False)
+    sc = None
+    for row, (label, trials) in zip(axes, runs):
+        for ax, obj in zip(row, objects):
+            ts = [t for t in trials if t["object"] == obj and t.get("final_seat_offset_m")]
+            up = [t for t in ts if not t["success"] and not t["fell"]]
+            depths = [t["seat_depth_m"] for t in ts if t.get("seat_depth_m") is not None]
+            if depths:
+                ax.axhline(statistics.median(depths), color="0.5", lw=0.8, ls="--")
+            sc = ax.scatter([-t["final_seat_offset_m"][0] for t in up], [t["final_seat_offset_m"][2] for t in up],
+                            c=[t["final_seat_offset_m"][1] for t in up], s=4, cmap="viridis", vmin=0.0, vmax=0.45)
+            ax.add_patch(plt.Circle((0, 0), 0.2, fill=False, color="red", lw=0.8))
+            ok = sum(t["success"] for t in ts)
+            ax.set_title(f"{label}, {obj}\n{ok} sat, {len(up)} out of time (of {len(ts)})", fontsize=8)
+            ax.set_xlim(-1.5, 1.5)
+            ax.set_ylim(-1.5, 1.5)
+            ax.set_aspect("equal")
+        row[0].set_ylabel("ahead of the target (m)")
+    for ax in axes[-1]:
         ax.set_xlabel("right of the target (m)")
-    axes[0].set_ylabel("ahead of the target (m); dashed: median front edge")
-    fig.colorbar(sc, ax=axes, label="pelvis above the target (m)", shrink=0.8)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    print("wrote", path)
+    if sc is not None:
+        fig.colorbar(sc, ax=axes, label="pelvis above the target (m)", shrink=0.6)
+    fig.savefig(path, dpi=100, bbox_inches="tight")
+    print("wrote", path, file=sys.stderr)
 
 
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--trials", required=True, help="an `hsi eval interphys --output` file (sit)")
+    p.add_argument("--trials", required=True, nargs="+", help="`hsi eval interphys --output` files (sit)")
+    p.add_argument("--labels", nargs="+", help="one per trials file, for the printout and the plot's rows")
     p.add_argument("--seated-up", type=float, default=0.12,
                    help="|pelvis height - target height| below this counts as seated (m)")
     p.add_argument("--standing-up", type=float, default=0.25,
@@ -85,23 +110,30 @@ def main():
     p.add_argument("--json", action="store_true")
     p.add_argument("--plot", help="also draw the timed-out trials' end points (PNG)")
     a = p.parse_args()
-    with open(a.trials) as f:
-        trials = json.load(f)["trials"]
-    if not any(t.get("final_seat_offset_m") for t in trials):
-        raise SystemExit(f"{a.trials}: no final_seat_offset_m in its trials (a sit evaluation from before"
-                         " 2026-12-24, or another task)")
-    rows = summarize(trials, a.seated_up, a.standing_up)
+    labels = a.labels or a.trials
+    if len(labels) != len(a.trials):
+        raise SystemExit(f"{len(labels)} labels for {len(a.trials)} trials files")
+    runs = []
+    for label, path in zip(labels, a.trials):
+        with open(path) as f:
+            trials = json.load(f)["trials"]
+        if not any(t.get("final_seat_offset_m") for t in trials):
+            raise SystemExit(f"{path}: no final_seat_offset_m in its trials (a sit evaluation from before"
+                             " 2026-12-24, or another task)")
+        runs.append((label, trials))
     if a.plot:
-        plot(trials, a.plot)
+        plot(runs, a.plot)
+    results = {label: summarize(trials, a.seated_up, a.standing_up) for label, trials in runs}
     if a.json:
-        print(json.dumps(rows, indent=1))
+        print(json.dumps(results, indent=1))
         return
-    for r in rows:
-        print(f"{r['object']:>10}: {r['trials']} trials, {r['success']} sat on the target, {r['fell']} fell,"
-              f" {r['timed_out']} ran out of time: {r['seated_elsewhere']} seated elsewhere"
-              f" (median {r['seated_median_forward_m']} m forward, {r['seated_median_side_m']} m aside;"
-              f" {r['seated_within_0_3_m']} within 0.3 m), {r['standing']} standing"
-              f" (median {r['standing_median_forward_m']} m forward), {r['between']} in between")
+    for label, rows in results.items():
+        print(label)
+        for r in rows:
+            print(f"{r['object']:>10}: {r['trials']} trials, {r['success']} sat on the target, {r['fell']} fell,"
+                  f" {r['timed_out']} ran out of time: {r['behind']} behind the target, {r['beside']} beside it,"
+                  f" {r['in_front']} in front or over the seat (median {r['in_front_median_distance_m']} m"
+                  f" from the target); {r['seated_elsewhere']} of them seated, {r['standing']} standing")
 
 
 if __name__ == "__main__":
