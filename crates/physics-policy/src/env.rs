@@ -55,6 +55,11 @@ pub const SEATED_CLIP_DEPTH_M: f32 = 0.35;
 /// seat's facing, is in front of the seat (metres).
 pub const FRONT_ZONE_M: f32 = 0.3;
 
+/// The horizontal direction a sit anchor faces: from the backrest to the seat's front edge.
+fn seat_forward(facing: Vec3) -> Vec3 {
+    Vec3::new(facing.x, 0.0, facing.z).normalize_or_zero()
+}
+
 /// What an episode's tracking reward follows.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Track {
@@ -502,7 +507,7 @@ impl Env {
         if ahead <= 0.0 || self.seat_offset_m()?.z >= FRONT_ZONE_M {
             return None;
         }
-        Some(pelvis + Vec3::new(facing.x, 0.0, facing.z).normalize_or_zero() * ahead)
+        Some(pelvis + seat_forward(facing) * ahead)
     }
 
     /// [`StepInfo::seat_offset_m`] now.
@@ -512,7 +517,7 @@ impl Env {
         else {
             return None;
         };
-        let forward = Vec3::new(facing.x, 0.0, facing.z).normalize_or_zero();
+        let forward = seat_forward(facing);
         let left = Vec3::Y.cross(forward);
         let d = self.states.position[0] - pelvis;
         Some(Vec3::new(d.dot(left), d.y, d.dot(forward)))
@@ -801,7 +806,7 @@ impl Env {
         if let (Some(d), Anchor::Sit { pelvis, facing }) = (depth, &mut world) {
             let max = self.config.sit_depth_max_m;
             if d > max {
-                *pelvis += Vec3::new(facing.x, 0.0, facing.z).normalize_or_zero() * (d - max);
+                *pelvis += seat_forward(*facing) * (d - max);
                 depth = Some(max);
             }
         }

@@ -39,7 +39,7 @@ pub struct Trial {
     pub seat_depth_m: Option<f32>,
     /// Sit: where the pelvis ended against the target, metres, `[left, up, forward]` in the
     /// seat's frame ([`crate::env::StepInfo::seat_offset_m`]): a near miss on the seat's
-    /// front edge has `forward` > 0 and `up` near 0, one standing in front of it `up` > 0.3.
+    /// front edge has `forward` > 0 and `up` near 0, one standing `up` of 0.2-0.4.
     pub final_seat_offset_m: Option<[f32; 3]>,
 }
 
