@@ -5,7 +5,7 @@
 
 use crate::error::{PolicyError, Result};
 use crate::humanoid::{DOF_COUNT, HumanoidSpec, pd_targets};
-use crate::objects::{ObjectAsset, ObjectSource, Placement, procedural};
+use crate::objects::{ObjectAsset, ObjectSource, Placement, procedural, seat_forward};
 use crate::reference::{
     ClipAtStart, ClipOnObject, ReferenceMotion, ReferenceState, kinematic_states,
 };
@@ -54,11 +54,6 @@ pub const SEATED_CLIP_DEPTH_M: f32 = 0.35;
 /// [`EnvConfig::front_approach_m`]: a pelvis this far ahead of the sit target, along the
 /// seat's facing, is in front of the seat (metres).
 pub const FRONT_ZONE_M: f32 = 0.3;
-
-/// The horizontal direction a sit anchor faces: from the backrest to the seat's front edge.
-fn seat_forward(facing: Vec3) -> Vec3 {
-    Vec3::new(facing.x, 0.0, facing.z).normalize_or_zero()
-}
 
 /// What an episode's tracking reward follows.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -41,7 +41,7 @@ impl ObjectAsset {
         let Anchor::Sit { pelvis, facing } = *anchor else {
             return None;
         };
-        let facing = Vec3::new(facing.x, 0.0, facing.z).normalize_or_zero();
+        let facing = seat_forward(facing);
         let side = Vec3::Y.cross(facing);
         let (lo, hi) = (pelvis.y - SEAT_BAND_M, pelvis.y + SEAT_DEPTH_STEP_M);
         // The triangles that can be under the line: at seat height and crossing its side.
@@ -75,6 +75,12 @@ impl ObjectAsset {
             .unwrap_or(0);
         Some(last as f32 * SEAT_DEPTH_STEP_M)
     }
+}
+
+/// The horizontal direction a sit anchor's `facing` points: from the backrest to the seat's
+/// front edge (the depth, the seat frame of an evaluation's offsets, the front approach).
+pub fn seat_forward(facing: Vec3) -> Vec3 {
+    Vec3::new(facing.x, 0.0, facing.z).normalize_or_zero()
 }
 
 /// Resolution of [`ObjectAsset::seat_depth_m`], metres.

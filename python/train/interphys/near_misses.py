@@ -26,6 +26,19 @@ BEHIND_M = 0.1
 BESIDE_M = 0.3
 
 
+def position(offset):
+    """Where a timed-out pelvis stopped against the seat: `behind`, `beside` or `in_front`."""
+    left, _, forward = offset
+    if forward < -BEHIND_M:
+        return "behind"
+    return "beside" if abs(left) > BESIDE_M else "in_front"
+
+
+def median(values):
+    values = list(values)
+    return round(statistics.median(values), 3) if values else None
+
+
 def summarize(trials, seated_up, standing_up):
     rows = {}
     for t in trials:
@@ -35,14 +48,10 @@ def summarize(trials, seated_up, standing_up):
         ts = rows[obj]
         up = [t for t in ts if not t["success"] and not t["fell"] and t.get("final_seat_offset_m")]
         seated = [t for t in up if abs(t["final_seat_offset_m"][1]) < seated_up]
-        behind = [t for t in up if t["final_seat_offset_m"][2] < -BEHIND_M]
-        beside = [t for t in up if t not in behind and abs(t["final_seat_offset_m"][0]) > BESIDE_M]
-        in_front = [t for t in up if t not in behind and t not in beside]
         standing = [t for t in up if t["final_seat_offset_m"][1] > standing_up]
-
-        def med(xs, i):
-            return round(statistics.median(x["final_seat_offset_m"][i] for x in xs), 3) if xs else None
-
+        at = {"behind": [], "beside": [], "in_front": []}
+        for t in up:
+            at[position(t["final_seat_offset_m"])].append(t)
         out.append({
             "object": obj,
             "trials": len(ts),
@@ -50,18 +59,16 @@ def summarize(trials, seated_up, standing_up):
             "fell": sum(t["fell"] for t in ts),
             "timed_out": len(up),
             "seated_elsewhere": len(seated),
-            "seated_median_forward_m": med(seated, 2),
-            "seated_median_side_m": round(statistics.median(abs(x["final_seat_offset_m"][0]) for x in seated), 3)
-            if seated else None,
+            "seated_median_forward_m": median(t["final_seat_offset_m"][2] for t in seated),
+            "seated_median_side_m": median(abs(t["final_seat_offset_m"][0]) for t in seated),
             "seated_within_0_3_m": sum(t["final_distance_m"] < 0.3 for t in seated),
             "standing": len(standing),
-            "standing_median_forward_m": med(standing, 2),
+            "standing_median_forward_m": median(t["final_seat_offset_m"][2] for t in standing),
             "between": len(up) - len(seated) - len(standing),
-            "behind": len(behind),
-            "beside": len(beside),
-            "in_front": len(in_front),
-            "in_front_median_distance_m": round(statistics.median(t["final_distance_m"] for t in in_front), 3)
-            if in_front else None,
+            "behind": len(at["behind"]),
+            "beside": len(at["beside"]),
+            "in_front": len(at["in_front"]),
+            "in_front_median_distance_m": median(t["final_distance_m"] for t in at["in_front"]),
         })
     return out
 
