@@ -57,6 +57,8 @@ def summarize(trials, seated_up, standing_up):
             "trials": len(ts),
             "success": sum(t["success"] for t in ts),
             "fell": sum(t["fell"] for t in ts),
+            # Success counts a trial that reached the target once, so these are in both counts.
+            "sat_then_fell": sum(t["success"] and t["fell"] for t in ts),
             "timed_out": len(up),
             "seated_elsewhere": len(seated),
             "seated_median_forward_m": median(t["final_seat_offset_m"][2] for t in seated),
@@ -137,7 +139,8 @@ def main():
     for label, rows in results.items():
         print(label)
         for r in rows:
-            print(f"{r['object']:>10}: {r['trials']} trials, {r['success']} sat on the target, {r['fell']} fell,"
+            print(f"{r['object']:>10}: {r['trials']} trials, {r['success']} sat on the target, {r['fell']} fell"
+                  f" ({r['sat_then_fell']} of them after sitting),"
                   f" {r['timed_out']} ran out of time: {r['behind']} behind the target, {r['beside']} beside it,"
                   f" {r['in_front']} in front or over the seat (median {r['in_front_median_distance_m']} m"
                   f" from the target); {r['seated_elsewhere']} of them seated, {r['standing']} standing")
