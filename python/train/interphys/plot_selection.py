@@ -44,7 +44,7 @@ def main():
         for panel, (key, _) in zip(ax, PANELS):
             y = [100 * v for v in col(rows, key)]
             panel.plot(x, y, "o-", ms=3, lw=0.8, label=label if panel is ax[0] else None)
-        points.extend(zip(x, [rows[j] for j in range(len(rows))]))
+        points.extend(zip(x, rows))
     for s in a.shipped:
         if not points:
             break
