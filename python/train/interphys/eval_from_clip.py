@@ -40,6 +40,8 @@ def parse():
                    help="share of arrival starts (sit_enter's first frame turned away by up to"
                         " --arrival-turn; see train.py --arrival)")
     p.add_argument("--arrival-turn", type=float, default=3.14159)
+    p.add_argument("--object-kinds", default="",
+                   help="comma-separated procedural kinds to draw (default: all of the task's)")
     p.add_argument("--training-objects", action="store_true", help="use the training objects, not the held-out ones")
     p.add_argument("--observe-within", type=float, default=None,
                    help="observe objects within this range, metres (train.py --observe-within; default:"
@@ -78,7 +80,8 @@ def main():
                                interaction_clips=a.clips.split(","), tracking=True,
                                held_out=not a.training_objects, episode_s=a.seconds,
                                arrival=a.arrival, arrival_turn_rad=min(a.arrival_turn, math.pi),
-                               observe_within_m=math.inf if a.observe_within is None else a.observe_within)
+                               observe_within_m=math.inf if a.observe_within is None else a.observe_within,
+                               object_kinds=[k for k in a.object_kinds.split(",") if k] or None)
     act_fn, _ = controller(a.policy, env, a.hidden)
     rng = np.random.default_rng(a.seed)
     obs = env.reset()
