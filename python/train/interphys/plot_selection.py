@@ -45,13 +45,11 @@ def main():
             y = [100 * v for v in col(rows, key)]
             panel.plot(x, y, "o-", ms=3, lw=0.8, label=label if panel is ax[0] else None)
         points.extend(zip(x, rows))
-    for s in a.shipped:
-        if not points:
-            break
+    for s in a.shipped:  # `points` is not empty: every CSV has rows
         x, row = min(points, key=lambda pr: abs(pr[0] - s))
-        for k, (panel, (key, _)) in enumerate(zip(ax, PANELS)):
-            y = col([row], key)[0]
-            panel.plot([x], [100 * y], "k*", ms=10, label="shipped" if k == 0 and s == a.shipped[0] else None)
+        for panel, (key, _) in zip(ax, PANELS):
+            first = panel is ax[0] and s == a.shipped[0]
+            panel.plot([x], [100 * col([row], key)[0]], "k*", ms=10, label="shipped" if first else None)
     save(fig, ax, [t for _, t in PANELS], a.out)
 
 
