@@ -128,6 +128,14 @@ pub fn run(a: InterphysArgs) -> Result<ExitCode> {
             let dir = other
                 .map(Path::to_path_buf)
                 .unwrap_or_else(|| shipped_dir(task));
+            if other.is_none() && !dir.exists() {
+                bail!(
+                    "no {} policy is shipped ({} does not exist): pass --policy DIR (a trained \
+                     policy.onnx + model_card.json) or --policy zero",
+                    task.name(),
+                    dir.display()
+                );
+            }
             let p = OnnxPolicy::load(&dir, 1).map_err(|e| anyhow::anyhow!("{e}"))?;
             if p.task != task {
                 bail!(

@@ -1055,6 +1055,14 @@ fn eval_interphys_rejects_bad_policies_and_objects() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("/nonexistent/policy/model_card.json"), "{err}");
+    // No carry policy is shipped: the default names what to pass instead.
+    let out = hsi(&["eval", "interphys", "--task", "carry", "--trials", "2"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("no carry policy is shipped") && err.contains("--policy zero"),
+        "{err}"
+    );
     let out = hsi(&[
         "eval",
         "interphys",

@@ -1,9 +1,10 @@
-//! Policy loading errors name the file and the problem; evaluation reports are consistent.
+//! Policy loading errors name the file and the problem; evaluation reports are consistent;
+//! the shipped policies run their tasks.
 #![allow(clippy::unwrap_used)]
 
 use hsi_physics_policy::eval::evaluate;
 use hsi_physics_policy::objects::ObjectSource;
-use hsi_physics_policy::policy::{OnnxPolicy, ZeroPolicy};
+use hsi_physics_policy::policy::{OnnxPolicy, Policy, ZeroPolicy};
 use hsi_physics_policy::reference::ReferenceMotion;
 use hsi_physics_policy::{EnvConfig, StartKind, TaskKind};
 use std::sync::Arc;
@@ -137,4 +138,33 @@ fn evaluation_counts_every_trial_once() {
         report.final_distance_cm, again.final_distance_cm,
         "deterministic across thread counts"
     );
+}
+
+#[test]
+fn shipped_policies_drive_their_tasks() {
+    // Every policy under assets/models/interphys/ loads for the task its folder names and
+    // keeps a few of that task's environments finite for two seconds.
+    let r = Arc::new(ReferenceMotion::shipped().unwrap());
+    let mut shipped = 0;
+    for task in TaskKind::ALL {
+        let d = hsi_physics_policy::policy::shipped_dir(task);
+        if !d.exists() {
+            continue;
+        }
+        shipped += 1;
+        let mut p = OnnxPolicy::load(&d, 1).unwrap();
+        assert_eq!(p.obs_dim(), task.obs_dim(), "{}", d.display());
+        let mut c = EnvConfig::new(task, 4);
+        c.observe_within_m = p.observe_within_m();
+        let n = 3;
+        let mut v = hsi_physics_policy::VecEnv::new(&c, n, 1, r.clone()).unwrap();
+        let mut act = vec![0.0; n * hsi_physics_policy::humanoid::DOF_COUNT];
+        for _ in 0..60 {
+            p.act(&v.obs, n, &mut act).unwrap();
+            assert!(act.iter().all(|a| a.is_finite()), "{}", d.display());
+            v.step(&act).unwrap();
+            assert!(v.obs.iter().all(|x| x.is_finite()), "{}", d.display());
+        }
+    }
+    assert!(shipped >= 1, "no shipped InterPhys policy");
 }
