@@ -110,10 +110,15 @@ fn multibody(steps: usize, config: SimConfig) -> f64 {
 }
 
 /// Control steps per second of a VecEnv on one thread (observation, reward, termination,
-/// resets included), random actions.
-fn env_control(task: TaskKind, n: usize, steps: usize) -> f64 {
+/// resets included), random actions; `lying`: every episode starts lying on the bed (lie), as
+/// the lie run's interaction starts do (a body on a mattress has many more contacts).
+fn env_control(task: TaskKind, n: usize, steps: usize, lying: bool) -> f64 {
     let r = Arc::new(ReferenceMotion::shipped().unwrap());
-    let mut v = VecEnv::new(&EnvConfig::new(task, 0), n, 1, r).unwrap();
+    let mut c = EnvConfig::new(task, 0);
+    if lying {
+        c.interaction_start_probability = 1.0;
+    }
+    let mut v = VecEnv::new(&c, n, 1, r).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     let a: Vec<Vec<f32>> = (0..64)
         .map(|_| {
@@ -160,8 +165,10 @@ fn main() {
     let imp_prev = best(|| impulse(steps, previous), reps);
     let imp_rapier = best(|| impulse(steps, rapier_default), reps);
     let mb = best(|| multibody(steps / 10, config), reps);
-    let sit = best(|| env_control(TaskKind::Sit, 16, steps / 40), reps);
-    let carry = best(|| env_control(TaskKind::Carry, 16, steps / 40), reps);
+    let sit = best(|| env_control(TaskKind::Sit, 16, steps / 40, false), reps);
+    let lie = best(|| env_control(TaskKind::Lie, 16, steps / 40, false), reps);
+    let lying = best(|| env_control(TaskKind::Lie, 16, steps / 40, true), reps);
+    let carry = best(|| env_control(TaskKind::Carry, 16, steps / 40, false), reps);
     println!("humanoid physics steps per second, one core, 120 Hz, random PD targets");
     println!("| variant | steps/s | ratio |");
     println!("|---|---|---|");
@@ -192,6 +199,14 @@ fn main() {
         4.0 * sit
     );
     println!(
+        "| lie | {lie:.0} control steps/s = {:.0} physics steps/s |",
+        4.0 * lie
+    );
+    println!(
+        "| lie, every episode starting lying on the bed | {lying:.0} control steps/s = {:.0} physics steps/s |",
+        4.0 * lying
+    );
+    println!(
         "| carry | {carry:.0} control steps/s = {:.0} physics steps/s |",
         4.0 * carry
     );
@@ -201,7 +216,8 @@ fn main() {
         "solver_iterations": config.solver_iterations,
         "internal_pgs_iterations": config.internal_iterations,
         "multibody_steps_per_s": mb, "ratio": imp / mb,
-        "env_sit_control_steps_per_s": sit, "env_carry_control_steps_per_s": carry,
+        "env_sit_control_steps_per_s": sit, "env_lie_control_steps_per_s": lie,
+        "env_lie_lying_starts_control_steps_per_s": lying, "env_carry_control_steps_per_s": carry,
     });
     let out =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/bench-interphys.json");
