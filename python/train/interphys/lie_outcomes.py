@@ -26,9 +26,10 @@ import torch
 
 import hsi_interphys
 
-from .networks import Actor
+from .eval_from_clip import controller
 
 GOAL_AT = 114  # the goal features follow the 114-D character + object state
+LIE_SUCCESS_M = 0.3  # crates/physics-policy/src/task.rs
 CLASSES = ["success", "fell", "near_target", "beside", "away"]
 
 
@@ -54,17 +55,7 @@ def main():
     env = hsi_interphys.VecEnv("lie", n, seed=a.seed, threads=a.threads, distance_m=(lo, hi),
                                held_out=True, episode_s=a.seconds,
                                observe_within_m=math.inf if a.observe_within is None else a.observe_within)
-    if a.policy == "zero":
-        def act(obs):
-            return np.zeros((n, env.action_dim), np.float32)
-    else:
-        actor = Actor(env.obs_dim, env.action_dim, tuple(int(x) for x in a.hidden.split(",")))
-        actor.load_state_dict(torch.load(a.policy, weights_only=False)["actor"])
-
-        def act(obs):
-            with torch.no_grad():
-                return actor(torch.from_numpy(obs)).numpy()
-
+    act, _ = controller(a.policy, env, a.hidden)
     obs = env.reset()
     alive = np.ones(n, bool)
     succ, fell = np.zeros(n, bool), np.zeros(n, bool)
@@ -87,8 +78,7 @@ def main():
     dist = np.linalg.norm(pelvis_to_target, axis=1)
     horiz = np.linalg.norm(pelvis_to_target[:, [0, 2]], axis=1)
     height = last_obs[:, 0]
-    radius = 0.3
-    cls = np.where(succ, 0, np.where(fell, 1, np.where((dist < 0.5) & (last_goal >= radius), 2,
+    cls = np.where(succ, 0, np.where(fell, 1, np.where((dist < 0.5) & (last_goal >= LIE_SUCCESS_M), 2,
                                                        np.where(horiz < 1.2, 3, 4))))
     out = {"policy": a.policy, "trials": n, "seed": a.seed, "distance_m": [lo, hi], "seconds": a.seconds,
            "observe_within_m": a.observe_within, "classes": {}}
